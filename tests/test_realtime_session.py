@@ -35,6 +35,11 @@ def spin_until(node: Node, condition, timeout_s: float) -> bool:
     return False
 
 
+def recorder_listens(node: Node) -> bool:
+    return any('recorder' in info.node_name
+               for info in node.get_subscriptions_info_by_topic('/pneu/setpoint'))
+
+
 def test_realtime_run_with_a_command_line_setpoint_is_recorded_and_analysable(tmp_path):
     bag = tmp_path / 'rt.mcap'
     launch = pneu('launch', '--record', str(bag))
@@ -53,11 +58,13 @@ def test_realtime_run_with_a_command_line_setpoint_is_recorded_and_analysable(tm
     try:
         # both controllers answering (process start-up takes seconds on a loaded machine)
         assert spin_until(watcher, lambda: min(seen.values()) > 20, 60.0), seen
-        time.sleep(1.0)   # the recorder subscribes a moment after the controllers
+        # the recorder subscribes a moment after the controllers
+        assert spin_until(watcher, lambda: recorder_listens(watcher), 60.0)
         setpoint = subprocess.run([sys.executable, '-m', 'pneu_twin.cli', 'setpoint', '0.1'],
                                   env=os.environ.copy(), capture_output=True, text=True,
                                   timeout=60)
         assert setpoint.returncode == 0, setpoint.stderr
+        assert 'applied by the splitter' in setpoint.stdout
         moved = spin_until(watcher, lambda: x_a[0] > 0.05, 30.0)
     finally:
         watcher.destroy_node()

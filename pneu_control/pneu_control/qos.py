@@ -21,10 +21,14 @@ readers outside the handshake: waiting for acknowledgements costs a heartbeat
 period (seconds) per wait in Fast DDS.
 
 A best-effort subscriber matches a reliable publisher (a live plot may use it); a
-reliable subscriber does not match a best-effort publisher.  A ``ros2 topic pub`` on
-a full ROS install should pass ``--qos-durability transient_local`` for setpoints
-so that the splitter gets them even if it starts later; a volatile publication is
-still received by a splitter that is already running.
+reliable subscriber does not match a best-effort publisher, and a transient_local
+subscriber does not match a volatile publisher.  So the splitter takes
+``/pneu/setpoint`` through two subscriptions, :data:`SETPOINT_QOS` (latched
+setpoints, also for a splitter started later) and :data:`SETPOINT_ANY_QOS` (any
+publisher: ``ros2 topic pub`` with its defaults, a bridge, a best-effort client),
+and applies a sample both deliver once.  A ``ros2 topic pub`` on a full ROS install
+may pass ``--qos-durability transient_local`` so that a splitter started later
+still gets the setpoint; a volatile publication reaches a running splitter.
 """
 from __future__ import annotations
 
@@ -56,6 +60,14 @@ STATE_QOS = QoSProfile(depth=10_000, history=HistoryPolicy.KEEP_LAST,
 VALVE_QOS = QoSProfile(depth=10_000, history=HistoryPolicy.KEEP_LAST,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
+# The second subscription of a setpoint input: best effort and volatile match every
+# publisher (ROS's default profile reliable/volatile/10, sensor data best-effort, a
+# latched one), which the transient_local subscription above does not: a reliable
+# transient_local reader refuses volatile writers.  Used beside SETPOINT_QOS, so a
+# latched setpoint is still served to a late joiner; a sample both deliver is taken once.
+SETPOINT_ANY_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                              reliability=ReliabilityPolicy.BEST_EFFORT,
+                              durability=DurabilityPolicy.VOLATILE)
 CLOCK_QOS = QoSProfile(depth=10_000, history=HistoryPolicy.KEEP_LAST,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)

@@ -1,6 +1,7 @@
 """Splitter node: the total setpoint X into the two cylinder setpoints (``ros2 run pneu_control splitter``).
 
-Subscribes ``/pneu/setpoint``; for a valid X publishes ``/pneu/a/setpoint`` =
+Subscribes ``/pneu/setpoint`` (latched publishers and any other QoS: see
+:mod:`pneu_control.qos`); for a valid X publishes ``/pneu/a/setpoint`` =
 ratio_a * X and ``/pneu/b/setpoint`` = (1 - ratio_a) * X, latched (transient_local,
 depth 1) so a controller that starts later gets the current setpoints.  The split
 and its checks are :class:`pneu_control.logic.SetpointSplitter`, the ones the
@@ -12,7 +13,8 @@ Parameters ``ratio_a``, ``stroke_a_m``, ``stroke_b_m`` default to the 'paper' pr
 (0.9, 0.3 m, 0.2 m).  They are parameters rather than a preset name because
 ``pneu_control`` does not depend on ``pneu_twin`` (where the presets live); ``pneu
 launch`` passes the values of the preset it runs.  The outgoing header stamp is the
-incoming one (the publisher's time of issue), or this node's clock when it is zero.
+incoming one (the publisher's time of issue), or this node's clock when it is zero:
+echoing the stamp is the splitter's acknowledgement, which ``pneu setpoint`` waits for.
 """
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParam
 from rclpy.node import Node
 
 from pneu_control.logic import SetpointSplitter
-from pneu_control.qos import SETPOINT_QOS, SETPOINT_TOPIC, axis_setpoint_topic
+from pneu_control.qos import SETPOINT_ANY_QOS, SETPOINT_QOS, SETPOINT_TOPIC, axis_setpoint_topic
 from pneu_control.runtime import run_node
 from pneu_interfaces.msg import Setpoint
 
@@ -47,9 +49,12 @@ class SplitterNode(Node):
                 read_only=True))
         self._splitter = SetpointSplitter(*(self.get_parameter(n).value for n in DEFAULTS))
         self._current: float | None = None
+        self._last_key: tuple | None = None
         self._pubs = {axis: self.create_publisher(Setpoint, axis_setpoint_topic(axis),
                                                   SETPOINT_QOS) for axis in ('a', 'b')}
-        self.create_subscription(Setpoint, SETPOINT_TOPIC, self._on_setpoint, SETPOINT_QOS)
+        # latched publishers (pneu setpoint) and any other (ROS defaults, best effort)
+        for qos in (SETPOINT_QOS, SETPOINT_ANY_QOS):
+            self.create_subscription(Setpoint, SETPOINT_TOPIC, self._on_setpoint, qos)
         self.get_logger().info(
             f'ratio_a {self._splitter.ratio_a}, reach [0, {self._splitter.max_setpoint_m:.6g}] m')
 
@@ -68,6 +73,11 @@ class SplitterNode(Node):
         return SetParametersResult(successful=True)
 
     def _on_setpoint(self, msg: Setpoint) -> None:
+        # a latched reliable publisher reaches both subscriptions: take its sample once
+        key = (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id, msg.position)
+        if key == self._last_key:
+            return
+        self._last_key = key
         try:
             x_a, x_b = self._splitter.split(msg.position)
         except ValueError as error:

@@ -44,9 +44,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def numbers_as_values(argv: Sequence[str]) -> list[str]:
+    """Keep negative numbers, ``-inf`` and ``-nan`` from being parsed as options.
+
+    argparse takes ``-inf`` for an unknown flag; a leading space keeps every token
+    that is a number a value (``float(' -inf')`` still parses), so the command's own
+    check refuses it with the allowed range.
+    """
+    out = []
+    for token in argv:
+        try:
+            float(token)
+        except ValueError:
+            out.append(token)
+            continue
+        out.append(' ' + token if token.startswith('-') else token)
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(numbers_as_values(sys.argv[1:] if argv is None else argv))
     run: Callable[[argparse.Namespace], int] | None = getattr(args, 'run', None)
     if run is None:
         parser.print_help()

@@ -5,11 +5,11 @@ The process handling is ROS-free: each node is ``python -m <package>.<module>
 --ros-args ...`` in its own session (so a Ctrl-C in the terminal reaches only the
 launcher, which then stops the children in order: SIGINT, wait, SIGTERM, SIGKILL).
 Every output line of a child is shown prefixed with ``[name]`` and kept for
-inspection.  Only :class:`LatchedSetpoint` touches ROS (rclpy imported on use).
+inspection.  The setpoint client lives in :mod:`pneu_twin.setpoint_client`
+(re-exported here as :class:`LatchedSetpoint`).
 """
 from __future__ import annotations
 
-import math
 import os
 import signal
 import subprocess
@@ -19,6 +19,8 @@ import time
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import IO
+
+from pneu_twin.setpoint_client import LatchedSetpoint  # noqa: F401  (re-export)
 
 GRACE_S = 5.0
 KILL_WAIT_S = 2.0
@@ -230,69 +232,3 @@ class Launcher:
     def _say(self, text: str) -> None:
         if self.out is not None:
             print(f'[launch] {text}', file=self.out, flush=True)
-
-
-class LatchedSetpoint:
-    """Publishes one total setpoint on ``/pneu/setpoint``, latched, from this process.
-
-    The publisher lives until :meth:`close`, so a splitter that starts later still
-    gets the setpoint (transient_local).  Uses its own rclpy context.
-
-    :param stamp_ns: header stamp [ns] on the run's clock; ``None`` stamps the wall
-        time now.  A lock-step run passes 1 ns: the setpoint applies from state 0.
-    """
-
-    def __init__(self, position_m: float, node_name: str = 'pneu_setpoint',
-                 stamp_ns: int | None = None) -> None:
-        if not math.isfinite(position_m):
-            raise ValueError(f'setpoint position = {position_m!r} must be finite')
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.node import Node
-
-        from pneu_control.qos import SETPOINT_QOS, SETPOINT_TOPIC
-        from pneu_interfaces.msg import Setpoint
-        self._context = Context()
-        rclpy.init(context=self._context, args=[])
-        self._node = Node(node_name, context=self._context,
-                          enable_rosout=False, start_parameter_services=False)
-        self._pub = self._node.create_publisher(Setpoint, SETPOINT_TOPIC, SETPOINT_QOS)
-        msg = Setpoint()
-        if stamp_ns is None:    # issued now, on this process's (wall) clock
-            msg.header.stamp = self._node.get_clock().now().to_msg()
-        else:                   # on the run's clock
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(stamp_ns), 10**9)
-        msg.position = float(position_m)
-        self._pub.publish(msg)
-
-    def wait_delivered(self, timeout_s: float, settle_s: float = 0.5) -> bool:
-        """True once every subscriber that discovery turns up has acknowledged the setpoint.
-
-        Waits for a first subscriber, then until the subscriber count has not changed
-        for ``settle_s`` (a splitter and a recorder are discovered at different
-        moments; leaving after the first would leave the recorder without the
-        setpoint), then for all acknowledgements, all within ``timeout_s``.
-        """
-        from rclpy.duration import Duration
-        start = time.monotonic()
-        deadline = start + timeout_s
-        count, since = 0, start
-        while True:
-            now = time.monotonic()
-            current = self._pub.get_subscription_count()
-            if current != count:
-                count, since = current, now
-            if count >= 1 and now - since >= settle_s:
-                break
-            if now >= deadline:
-                if count < 1:
-                    return False
-                break
-            time.sleep(0.02)
-        left = max(0.0, deadline - time.monotonic())
-        return bool(self._pub.wait_for_all_acked(Duration(seconds=left)))
-
-    def close(self) -> None:
-        import rclpy
-        self._node.destroy_node()
-        rclpy.try_shutdown(context=self._context)

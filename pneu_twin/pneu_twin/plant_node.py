@@ -25,8 +25,9 @@ Modes (parameter ``mode``):
 ``realtime`` (wall clock)
     A steady-clock timer at the period steps the plant with the latest valid
     commands (zero-order hold) and publishes the new state; plant time follows the
-    wall clock (a late tick catches up the periods that are due, at most
-    MAX_CATCH_UP, beyond which the loop re-bases and logs an overrun).  A valve whose last
+    wall clock (a late tick integrates every period that is due and publishes the
+    states of at most the last MAX_CATCH_UP of them; more is an overrun, logged and
+    counted, and leaves a gap in the published states, never a shifted clock).  A valve whose last
     command is older than ``command_timeout_s`` (or that never had one) is driven to
     5 V (spool centred) and that is logged once, until commands come back.  On exit
     the node logs the achieved period and the delay from a state's publication to the
@@ -345,6 +346,7 @@ class PlantNode(Node):
         self._started_rt = False
         self._t0_rt = 0.0
         self.overruns = 0
+        self.unpublished_states = 0
         self._timer = self.create_timer(self.period_s, self._tick, clock=self._steady)
 
     def _tick(self) -> None:
@@ -356,23 +358,26 @@ class PlantNode(Node):
             self._stamp_origin_ns = self.get_clock().now().nanoseconds
             self._published_at[self._publish_state()] = time.monotonic()
             return
-        # plant time follows the wall clock: step every period that is due (a tick that
-        # came late catches up, up to MAX_CATCH_UP steps; beyond, the loop re-bases)
+        # plant time follows the wall clock: step every period that is due.  A late tick
+        # publishes each state it catches up, up to MAX_CATCH_UP; beyond, the physics
+        # still integrates every due period (plant time = wall time, so stamps stay true)
+        # but only the last MAX_CATCH_UP states are published: an overrun, counted and
+        # logged, and a gap in the published states that a bag reader can see.
         due = int((now - self._t0_rt) / self.period_s) - self.plant.steps
         if due > MAX_CATCH_UP:
             self.overruns += 1
-            self.get_logger().warning(f'realtime: {due} periods late; skipping ahead',
-                                      throttle_duration_sec=1.0)
-            self._t0_rt += (due - 1) * self.period_s
-            due = 1
-        for _ in range(max(due, 0)):
-            self._step_realtime(now)
+            self.unpublished_states += due - MAX_CATCH_UP
+            self.get_logger().warning(
+                f'realtime: {due} periods late; integrating them, publishing the last '
+                f'{MAX_CATCH_UP}', throttle_duration_sec=1.0)
+        for k in range(max(due, 0)):
+            self._step_realtime(now, publish=k >= due - MAX_CATCH_UP)
             if self._final_step is not None and self.plant.steps >= self._final_step:
                 self._timer.cancel()
                 self._finish()
                 return
 
-    def _step_realtime(self, now: float) -> None:
+    def _step_realtime(self, now: float, publish: bool = True) -> None:
         voltages = []
         for axis in AXES:
             last = self._last_rx[axis]
@@ -391,6 +396,8 @@ class PlantNode(Node):
             else:
                 voltages.append(self._held[axis])
         self.plant.step(*voltages)
+        if not publish:
+            return
         t_ns = self._publish_state()
         self._step_times.append(now)
         self._published_at[t_ns] = time.monotonic()
@@ -434,7 +441,8 @@ class PlantNode(Node):
                  f'{np.percentile(delays, 99):.4f} ms (n {delays.size})'
                  if delays.size else 'no answers')
         return (f'realtime summary: {self.plant.steps} steps, {period}, {delay}, '
-                f'timeouts {self._timeouts}, refused {self.refused_commands}, overruns {self.overruns}')
+                f'timeouts {self._timeouts}, refused {self.refused_commands}, overruns {self.overruns} '
+                f'({self.unpublished_states} states integrated but not published)')
 
     def flush(self, timeout_s: float = 2.0) -> None:
         """Wait (bounded) until the subscribers acknowledged the last states."""

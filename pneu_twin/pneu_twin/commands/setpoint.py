@@ -1,21 +1,22 @@
-"""Publish one total setpoint on /pneu/setpoint (like `ros2 topic pub --once`), validated first.
+"""Send one total setpoint to a running graph on /pneu/setpoint, validated first; exit 0 once the splitter applied it.
 
 The value is checked against the chosen preset (finite, >= 0, within the reach
 min(stroke_a / ratio_a, stroke_b / (1 - ratio_a))) before anything is sent.  The
-setpoint is published latched (reliable, transient_local, depth 1); the command then
-waits until a subscriber (the splitter) has matched and acknowledged it, or the
-timeout passes (exit status 1: nobody took it).
+setpoint is published latched (reliable, transient_local, depth 1) and stamped with
+the wall time; the splitter answers a setpoint it applies by publishing both
+cylinder setpoints with that stamp.  Exit status 0 exactly when that answer has
+arrived; 1, with one line, when no splitter is on this ROS_DOMAIN_ID or it did not
+answer within ``--timeout`` (it refused the value, see its log); 2 for bad input.
+Negative numbers are values, not options: ``pneu setpoint -0.1`` is refused as
+out of range, not parsed as a flag.
 """
 from __future__ import annotations
 
 import argparse
 import math
 import sys
-import time
 
 from pneu_twin.cli import UsageError
-
-LINGER_S = 1.0   # [s] the publisher stays this long after every reader acknowledged
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -24,7 +25,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="parameter set whose strokes and split bound the setpoint "
                              "(name or YAML path; default 'paper')")
     parser.add_argument('--timeout', type=float, default=5.0,
-                        help='seconds to wait for a subscriber to take it (default 5)')
+                        help='seconds to wait for the splitter to apply it (default 5)')
 
 
 def check_setpoint(metres: str, preset: str) -> float:
@@ -52,21 +53,26 @@ def run(args: argparse.Namespace) -> int:
     value = check_setpoint(args.metres, args.preset)
     if not (math.isfinite(args.timeout) and args.timeout > 0):
         raise UsageError(f'--timeout {args.timeout!r} must be a positive number of seconds')
-    from pneu_twin.launcher import LatchedSetpoint
+    from pneu_twin.setpoint_client import LatchedSetpoint, domain_id
     publisher = LatchedSetpoint(value)
     try:
-        delivered = publisher.wait_delivered(args.timeout)
-        if delivered:
-            # An acknowledged sample may still wait in a busy reader's queue (a
-            # recorder taking 2 kHz of states); Fast DDS drops what a reader has not
-            # taken when its writer leaves, so linger before leaving.
-            time.sleep(LINGER_S)
+        delivery = publisher.wait_applied(args.timeout)
     finally:
         publisher.close()
-    if not delivered:
-        print(f'pneu setpoint: no subscriber on /pneu/setpoint took {value:g} m within '
-              f'{args.timeout:g} s (is the splitter running, in this ROS_DOMAIN_ID?)',
-              file=sys.stderr)
+    if not delivery.applied:
+        if delivery.splitters == 0:
+            print(f'pneu setpoint: no splitter on ROS_DOMAIN_ID {domain_id()} answered within '
+                  f'{args.timeout:g} s; {value:g} m was not applied', file=sys.stderr)
+        else:
+            print(f'pneu setpoint: the splitter on ROS_DOMAIN_ID {domain_id()} did not apply '
+                  f'{value:g} m within {args.timeout:g} s (refused? see its log)', file=sys.stderr)
         return 1
-    print(f'pneu setpoint: {value:g} m published on /pneu/setpoint')
+    if delivery.splitters > 1:
+        print(f'pneu setpoint: warning: {delivery.splitters} splitters on ROS_DOMAIN_ID '
+              f'{domain_id()}; another graph shares this domain', file=sys.stderr)
+    if not delivery.readers_acknowledged:
+        print('pneu setpoint: warning: a reader of /pneu/setpoint (a recorder?) had not '
+              'acknowledged it when the command left; it may be missing from a bag',
+              file=sys.stderr)
+    print(f'pneu setpoint: {value:g} m applied by the splitter ({delivery.waited_s:.2f} s)')
     return 0
