@@ -11,18 +11,20 @@ import sys
 from collections.abc import Callable, Sequence
 from importlib import import_module
 
-# name -> module under pneu_twin.commands; each module defines
-# `add_arguments(parser)` and `run(args) -> int`.
-COMMANDS: dict[str, str] = {
-    'setpoint': 'setpoint',
-    'launch': 'launch',
-    'demo': 'demo',
-    'record': 'record',
-    'analyse': 'analyse',
-    'simulate': 'simulate',
-    'taguchi': 'taguchi',
-    'calibrate': 'calibrate',
-    'doe': 'doe',
+# name -> (module under pneu_twin.commands, one-line help); each module defines
+# `add_arguments(parser)` and `run(args) -> int`.  Only the module of the command
+# given is imported: `pneu setpoint` must not pay for numba, scipy and matplotlib
+# (seconds of CPU on a loaded machine) that other commands need.
+COMMANDS: dict[str, tuple[str, str]] = {
+    'setpoint': ('setpoint', 'send a total setpoint to a running graph; exit 0 once applied'),
+    'launch': ('launch', "start the twin's node graph"),
+    'demo': ('demo', 'the main job: the full graph on a step, recorded and analysed'),
+    'record': ('record', 'record a running graph to MCAP'),
+    'analyse': ('analyse', 'step figures of a recorded bag'),
+    'simulate': ('simulate', 'offline closed-loop step response'),
+    'taguchi': ('taguchi', 'Taguchi analysis of an L9 table'),
+    'calibrate': ('calibrate', 'fit free parameters to reference data'),
+    'doe': ('doe', 'the L9 study through the graph'),
 }
 
 
@@ -30,15 +32,21 @@ class UsageError(Exception):
     """A user mistake: printed as one line `pneu: error: ...`, exit status 2."""
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
+    """The ``pneu`` parser; the subcommand ``selected`` gets its full arguments.
+
+    :param selected: the command named on the command line (None: only the list).
+    """
     parser = argparse.ArgumentParser(
         prog='pneu',
         description='pneu-twin: digital twin of a two-cylinder servo-pneumatic manipulator.')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND')
-    for name, module_name in COMMANDS.items():
+    for name, (module_name, summary) in COMMANDS.items():
+        if name != selected:
+            sub.add_parser(name, help=summary, add_help=False)
+            continue
         module = import_module(f'pneu_twin.commands.{module_name}')
-        doc = (module.__doc__ or '').strip().splitlines()[0] if module.__doc__ else ''
-        command_parser = sub.add_parser(name, help=doc, description=module.__doc__)
+        command_parser = sub.add_parser(name, help=summary, description=module.__doc__)
         module.add_arguments(command_parser)
         command_parser.set_defaults(run=module.run)
     return parser
@@ -63,8 +71,10 @@ def numbers_as_values(argv: Sequence[str]) -> list[str]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(numbers_as_values(sys.argv[1:] if argv is None else argv))
+    tokens = numbers_as_values(sys.argv[1:] if argv is None else argv)
+    selected = next((t for t in tokens if not t.startswith('-')), None)
+    parser = build_parser(selected if selected in COMMANDS else None)
+    args = parser.parse_args(tokens)
     run: Callable[[argparse.Namespace], int] | None = getattr(args, 'run', None)
     if run is None:
         parser.print_help()

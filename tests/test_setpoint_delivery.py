@@ -1,0 +1,107 @@
+"""Setpoints reach the splitter, and `pneu setpoint` says so exactly when they did.
+
+Real nodes in their own processes, the real `pneu setpoint` command; two busy CPU
+loops beside the graph where the case is about load.  The splitter's log is the
+independent witness: it logs every setpoint it applies.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+from rclpy.qos import QoSProfile, qos_profile_sensor_data  # noqa: E402
+
+from pneu_interfaces.msg import Setpoint  # noqa: E402
+from pneu_twin.launcher import Launcher, graph_for_params  # noqa: E402
+from pneu_twin.model.params import load_params  # noqa: E402
+
+from graph_helpers import StateRecorder  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+
+def pneu_setpoint(value: str, *extra: str) -> tuple[subprocess.CompletedProcess, float]:
+    start = time.monotonic()
+    done = subprocess.run([sys.executable, '-m', 'pneu_twin.cli', 'setpoint', value, *extra],
+                          env=os.environ.copy(), capture_output=True, text=True, timeout=120)
+    return done, time.monotonic() - start
+
+
+@pytest.fixture
+def busy_loops() -> Iterator[None]:
+    """Two processes spinning at 100 % CPU, as a loaded 2-core machine."""
+    loops = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(2)]
+    try:
+        yield
+    finally:
+        for loop in loops:
+            loop.kill()
+            loop.wait()
+
+
+def realtime_graph() -> list:
+    return graph_for_params(load_params('paper'), 'paper', sim_time=False)
+
+
+def test_no_splitter_is_one_line_and_status_1():
+    done, took = pneu_setpoint('0.1', '--timeout', '2')
+    assert done.returncode == 1
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and 'no splitter' in lines[0], done.stderr
+    assert os.environ['ROS_DOMAIN_ID'] in lines[0]
+    assert took < 2 + 10, took     # the timeout plus process start-up, not a hang
+
+
+def test_every_setpoint_under_load_is_applied_and_reported(busy_loops):
+    values = ['0.02', '0.05', '0.03', '0.08', '0.01']
+    with Launcher(out=None) as launcher:
+        launcher.start(realtime_graph())
+        splitter = launcher['splitter']
+        assert splitter.wait_for_line('reach [0,', 60.0), splitter.output()
+        for value in values:
+            done, took = pneu_setpoint(value, '--timeout', '10')
+            # exit 0 exactly when the splitter has it: its log is the witness
+            assert done.returncode == 0, done.stderr
+            assert took < 15.0, f'{value} m took {took:.1f} s'
+            assert splitter.wait_for_line(f'setpoint {float(value):.6g} m ->', 5.0), \
+                splitter.output()
+        applied = [line for line in splitter.lines if ' m -> a ' in line]
+    # each applied once: a setpoint delivered through both subscriptions is taken once
+    assert len(applied) == len(values), applied
+
+
+@pytest.mark.parametrize('profile', ['default', 'sensor_data'])
+def test_a_conventional_client_drives_the_twin(profile):
+    """A client with ROS's default QoS (reliable, volatile, depth 10) or the sensor-data
+    profile (best effort) moves the cylinders like `pneu setpoint` does."""
+    qos = QoSProfile(depth=10) if profile == 'default' else qos_profile_sensor_data
+    watcher = StateRecorder(f'conventional_client_{profile}')
+    try:
+        with Launcher(out=None) as launcher:
+            launcher.start(realtime_graph())
+            pub = watcher.node.create_publisher(Setpoint, '/pneu/setpoint', qos)
+            assert watcher.spin_until(lambda: pub.get_subscription_count() >= 1, 60.0)
+            assert launcher['splitter'].wait_for_line('reach [0,', 60.0)
+            msg = Setpoint()
+            msg.position = 0.05     # unstamped, as `ros2 topic pub` sends it
+            applied = launcher['splitter']
+
+            def republish_until_applied() -> None:
+                # a best-effort sample may be lost on the way: a client of that kind
+                # repeats; a reliable one is published once and must arrive
+                if profile == 'sensor_data' and not applied.wait_for_line('setpoint 0.05', 0):
+                    pub.publish(msg)
+            pub.publish(msg)
+            assert watcher.spin_until(lambda: applied.wait_for_line('setpoint 0.05 m ->', 0),
+                                      30.0, republish_until_applied), applied.output()
+            states = watcher.recording.states['a']
+            assert watcher.spin_until(lambda: bool(states) and
+                                      states[max(states)][0] > 0.03, 30.0)
+    finally:
+        watcher.close()
