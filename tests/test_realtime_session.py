@@ -78,7 +78,10 @@ def test_realtime_run_with_a_command_line_setpoint_is_recorded_and_analysable(tm
     t_step = run.setpoint.t_s[0]
     # states and the setpoint are on the same (wall) clock: the step lies inside the run
     assert run.a.t_s[0] < t_step < run.a.t_s[-1]
-    # stamps one period apart (float seconds near 1.8e9 s resolve 0.24 us), and the
-    # recording shows the move the watcher saw
-    assert np.allclose(np.diff(run.a.t_s[:100]), 1e-3, rtol=0, atol=5e-7)
+    # stamps on the plant's 1 ms grid (float seconds near 1.8e9 s resolve 0.24 us); a
+    # plant starved of CPU may leave periods unpublished (an overrun), never off-grid
+    periods = np.diff(run.a.t_s) / 1e-3
+    assert np.allclose(periods, np.round(periods), rtol=0, atol=5e-4) and periods.min() > 0.5
+    assert np.median(periods) == pytest.approx(1.0, abs=5e-4)
+    # the recording shows the move the watcher saw
     assert run.a.position_m[run.a.t_s > t_step].max() > 0.05
