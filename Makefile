@@ -11,7 +11,7 @@ help:
 	@echo "make test   - run the test suite (bootstraps first)"
 	@echo "make bench  - run the benchmarks"
 	@echo "make lock   - regenerate requirements-lock.txt from requirements.txt"
-	@echo "make clean  - remove .venv, build/, install/, log/"
+	@echo "make clean  - remove .venv, build/, install/, log/, out/"
 
 bootstrap:
 	@bash scripts/bootstrap.sh
@@ -29,4 +29,4 @@ lock:
 	@bash scripts/lock.sh
 
 clean:
-	rm -rf .venv build install log
+	rm -rf .venv build install log out

@@ -69,3 +69,12 @@ def test_messages_import_from_fresh_install(fresh_install):
     done = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert done.stdout.startswith(str(site))
+
+
+def test_demo_writes_outside_the_tracked_tree():
+    """`make demo` must leave the checkout clean: its default output is ignored by git."""
+    from pneu_twin.commands.demo import DEFAULT_OUT
+    for name in ('demo-step.mcap', 'demo-step.json', 'demo-step.png'):
+        path = DEFAULT_OUT / name
+        done = subprocess.run(['git', 'check-ignore', '-q', str(path)], cwd=REPO)
+        assert done.returncode == 0, f'{path} would be tracked by git'

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-DEFAULT_OUT = Path('bags')
+# out/ is not tracked: a demo run leaves the checkout clean (bags/ ships a reference run)
+DEFAULT_OUT = Path('out/demo')
 SETPOINT_M = 0.1
 DURATION_S = 5.0
 
