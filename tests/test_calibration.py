@@ -225,6 +225,11 @@ def good_csv(tmp_path):
                               'friction.coulomb_n=50:100'], 'exclude its start value 30'),
     ('malformed bounds', ['--free', 'friction.coulomb_n', '--bounds', 'friction.coulomb_n=5'],
      'must read NAME=LO:HI'),
+    # refused before the search, not when the search first reaches the impossible end
+    ('bounds beyond the physical range', ['--free', 'friction.coulomb_n', '--bounds',
+                                          'friction.coulomb_n=-5:100'],
+     'the low end -5 N is not a physical parameter: cylinder_a.friction.coulomb_n = -5.0 is '
+     'outside the allowed range'),
 ])
 def test_bad_parameters_exit_2_with_one_line(good_csv, case, extra, needle):
     done = pneu('--reference', good_csv, *extra)

@@ -19,7 +19,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 
-from ..model.params import PlantParams
+from ..model.params import ParameterError, PlantParams
 
 
 class CalibrationError(ValueError):
@@ -228,5 +228,22 @@ def resolve_free(names: Sequence[str], base: PlantParams,
         if not low <= start <= high:
             raise CalibrationError(f'bounds of {name} [{low:g}, {high:g}] {spec.unit} exclude its '
                                    f'start value {start:g} (from the base parameters)')
-        out.append(FreeParameter(name, spec.unit, float(low), float(high), spec.log, start))
+        free = FreeParameter(name, spec.unit, float(low), float(high), spec.log, start)
+        _check_bounds_physical(base, free)
+        out.append(free)
     return tuple(out)
+
+
+def _check_bounds_physical(base: PlantParams, free: FreeParameter) -> None:
+    """Refuse bounds whose ends are impossible parameters before any search runs.
+
+    Each end is tried with every other value at the base's: a search that would
+    reach an impossible set only after minutes of runs must fail at once, naming
+    the field and its allowed range.
+    """
+    for end, value in (('low', free.low), ('high', free.high)):
+        try:
+            apply_values(base, (free,), (value,))
+        except ParameterError as error:
+            raise CalibrationError(f'bounds of {free.name}: the {end} end {value:g} {free.unit} '
+                                   f'is not a physical parameter: {error}') from None
