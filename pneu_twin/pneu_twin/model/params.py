@@ -309,18 +309,34 @@ def params_from_dict(data: dict[str, Any]) -> PlantParams:
 
 
 def load_params(source: str | Path = 'paper') -> PlantParams:
-    """Load a preset by name (``paper``) or a YAML parameter file by path."""
+    """Load a preset by name (``paper``) or a YAML parameter file by path.
+
+    :raises ParameterError: one line for every way a source can be wrong: a missing
+        preset or file, a folder, a file that is not text or not YAML, YAML that is
+        not a mapping of the parameter sections, or an impossible value.
+    """
     path = Path(source)
-    if not path.suffix:
+    if path.is_dir():
+        raise ParameterError(f'{path} is a folder, not a parameter file (give a preset name '
+                             f'or a YAML file such as {PRESET_DIR / "paper.yaml"})')
+    if not path.suffix and not path.exists():
         path = PRESET_DIR / f'{source}.yaml'
         if not path.is_file():
             names = sorted(p.stem for p in PRESET_DIR.glob('*.yaml') if p.stem != 'l9_levels')
             raise ParameterError(f'preset {source!r} does not exist (presets: {", ".join(names)})')
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.safe_load(path.read_text(encoding='utf-8'))
+    except UnicodeDecodeError:
+        raise ParameterError(f'{path}: not a YAML parameter file (not UTF-8 text)') from None
     except (OSError, yaml.YAMLError) as error:
-        raise ParameterError(f'{path}: cannot read parameters: {error}') from None
-    data = dict(data or {})
+        reason = ' '.join(str(error).split())
+        raise ParameterError(f'{path}: cannot read parameters: {reason}') from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ParameterError(f'{path}: parameters must be a YAML mapping of sections '
+                             f'(cylinder_a, cylinder_b, ...), not a {type(data).__name__}')
+    data = dict(data)
     data.setdefault('name', path.stem)
     return params_from_dict(data)
 
