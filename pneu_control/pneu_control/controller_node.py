@@ -10,6 +10,12 @@ Before a setpoint has arrived it commands 5 V (spool centred, hold).  With
 ``wait_for_setpoint:=true`` it instead does not answer states until it has one: a
 lock-step plant then waits at step 0, so a scenario starts with its setpoint in
 place (what ``pneu launch --sim-time --setpoint M`` uses).
+
+One twin per domain (:mod:`pneu_control.graph_guard`, parameter ``check_graph``): the
+controller checks every 0.5 s that it is the only publisher of its valve and that its
+state topic has one publisher; it echoes the plant's run id (``header.frame_id`` of
+the state) in its command, and stops when states of two plant runs interleave.  On a
+rival it logs one line naming the ``ROS_DOMAIN_ID`` and exits 3.
 """
 from __future__ import annotations
 
@@ -18,6 +24,7 @@ import sys
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 
+from pneu_control.graph_guard import RunTracker, attach_guard
 from pneu_control.logic import VALVE_CENTRE_V, PController
 from pneu_control.qos import (SETPOINT_QOS, STATE_QOS, VALVE_QOS, axis_setpoint_topic,
                               state_topic, valve_topic)
@@ -67,6 +74,9 @@ class ControllerNode(Node):
                                  SETPOINT_QOS)
         self.create_subscription(CylinderState, state_topic(self.axis), self._on_state,
                                  STATE_QOS)
+        self._runs = RunTracker()
+        self.guard = attach_guard(self, f'controller {self.axis}',
+                                  (valve_topic(self.axis), state_topic(self.axis)))
         self.get_logger().info(
             f'axis {self.axis}: gain {self._controller.gain_v_per_m} V/m; '
             + ('waiting for a setpoint before answering' if self._wait
@@ -89,7 +99,25 @@ class ControllerNode(Node):
         self._setpoint_m = msg.position
         self.get_logger().info(f'setpoint {self.axis} = {msg.position:.6g} m')
 
+    def _other_run(self, run_id: str) -> bool:
+        """True when this state must not be answered: it betrays a second plant."""
+        if self.guard is None:
+            return False
+        if self.guard.conflict is not None:
+            return True
+        changed, conflict = self._runs.observe(run_id)
+        if conflict is None and changed and self.count_publishers(state_topic(self.axis)) > 1:
+            conflict = f'{state_topic(self.axis)} carries a second plant run ({run_id})'
+        if conflict is not None:
+            self.guard.report(self.guard.run_conflict(conflict))
+            return True
+        if changed:
+            self.get_logger().info(f'answering plant run {run_id}')
+        return False
+
     def _on_state(self, msg: CylinderState) -> None:
+        if self._other_run(msg.header.frame_id):
+            return
         if self._setpoint_m is None:
             if self._wait:
                 if not self._waiting_logged:
@@ -101,6 +129,7 @@ class ControllerNode(Node):
             voltage = float(self._controller.voltage(self._setpoint_m, msg.position))
         cmd = self._command
         cmd.header.stamp = msg.header.stamp
+        cmd.header.frame_id = msg.header.frame_id     # the run answered
         cmd.state_stamp = msg.header.stamp
         cmd.voltage = voltage
         self._valve_pub.publish(cmd)

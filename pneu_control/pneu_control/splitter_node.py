@@ -21,6 +21,7 @@ import sys
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 
+from pneu_control.graph_guard import attach_guard
 from pneu_control.logic import SetpointSplitter
 from pneu_control.qos import SETPOINT_QOS, SETPOINT_TOPIC, axis_setpoint_topic
 from pneu_control.runtime import run_node
@@ -50,6 +51,8 @@ class SplitterNode(Node):
         self._pubs = {axis: self.create_publisher(Setpoint, axis_setpoint_topic(axis),
                                                   SETPOINT_QOS) for axis in ('a', 'b')}
         self.create_subscription(Setpoint, SETPOINT_TOPIC, self._on_setpoint, SETPOINT_QOS)
+        # one twin per domain: a second splitter is a rival (pneu_control.graph_guard)
+        self.guard = attach_guard(self, 'splitter', [axis_setpoint_topic(a) for a in ('a', 'b')])
         self.get_logger().info(
             f'ratio_a {self._splitter.ratio_a}, reach [0, {self._splitter.max_setpoint_m:.6g}] m')
 

@@ -1,9 +1,12 @@
 """Start the twin's nodes as separate processes, show their logs, stop them cleanly.
 
 What ``pneu launch`` (and the graph tests) use on machines without ``ros2 launch``.
-The process handling is ROS-free: each node is ``python -m <package>.<module>
---ros-args ...`` in its own session (so a Ctrl-C in the terminal reaches only the
-launcher, which then stops the children in order: SIGINT, wait, SIGTERM, SIGKILL).
+The process handling is ROS-free: each node is ``python -m pneu_twin.lifeline
+<package>.<module> --ros-args ...`` in its own session (so a Ctrl-C in the terminal
+reaches only the launcher, which then stops the children in order: SIGINT, wait,
+SIGTERM, SIGKILL).  :mod:`pneu_twin.lifeline` ends a node whose launcher died without
+stopping it (SIGKILL, SIGHUP): it watches a pipe whose write end only the launcher
+holds and, on Linux, sets the parent-death signal.
 Every output line of a child is shown prefixed with ``[name]`` and kept for
 inspection.  Only :class:`LatchedSetpoint` touches ROS (rclpy imported on use).
 """
@@ -37,8 +40,10 @@ class NodeSpec:
     module: str
     parameters: Mapping[str, object] = field(default_factory=dict)
 
-    def argv(self) -> list[str]:
-        args = [sys.executable, '-u', '-m', self.module, '--ros-args', '-r', f'__node:={self.name}']
+    def argv(self, lifeline: bool = True) -> list[str]:
+        """The command line; with ``lifeline`` run under :mod:`pneu_twin.lifeline`."""
+        wrapper = ['-m', 'pneu_twin.lifeline', self.module] if lifeline else ['-m', self.module]
+        args = [sys.executable, '-u', *wrapper, '--ros-args', '-r', f'__node:={self.name}']
         for key, value in self.parameters.items():
             args += ['-p', f'{key}:={ros_value(value)}']
         return args
@@ -57,7 +62,8 @@ def ros_value(value: object) -> str:
 def graph(preset: str, ratio_a: float, stroke_a_m: float, stroke_b_m: float, gain_v_per_m: float,
           *, sim_time: bool, duration_s: float = 0.0, wait_for_setpoint: bool = False,
           extra_state_subscribers: int = 0, record: str | None = None,
-          plant_parameters: Mapping[str, object] | None = None) -> list[NodeSpec]:
+          plant_parameters: Mapping[str, object] | None = None,
+          node_parameters: Mapping[str, Mapping[str, object]] | None = None) -> list[NodeSpec]:
     """The node processes of the twin: plant, two controllers, splitter (and recorder).
 
     :param sim_time: lock-step sim time (the plant owns ``/clock``) instead of real time.
@@ -66,6 +72,8 @@ def graph(preset: str, ratio_a: float, stroke_a_m: float, stroke_b_m: float, gai
     :param extra_state_subscribers: state subscribers beyond the controllers that a
         lock-step plant waits for before step 0 (a recorder, a test).
     :param record: MCAP output of a recorder node, or None for no recorder.
+    :param node_parameters: more parameters per node name (``{'controller_a':
+        {'check_graph': False}}``), applied last.
     """
     plant = {'preset': preset, 'mode': 'lockstep' if sim_time else 'realtime',
              'duration_s': float(duration_s),
@@ -82,7 +90,11 @@ def graph(preset: str, ratio_a: float, stroke_a_m: float, stroke_b_m: float, gai
     if record:
         specs.append(NodeSpec('recorder', 'pneu_twin.recorder_node',
                               {'output': record, 'use_sim_time': bool(sim_time)}))
-    return specs
+    extra = node_parameters or {}
+    unknown = set(extra) - {spec.name for spec in specs}
+    if unknown:
+        raise ValueError(f'node_parameters: no node named {", ".join(sorted(unknown))}')
+    return [NodeSpec(s.name, s.module, {**s.parameters, **extra.get(s.name, {})}) for s in specs]
 
 
 def graph_for_params(params, preset: str, **kwargs) -> list[NodeSpec]:
@@ -94,17 +106,21 @@ def graph_for_params(params, preset: str, **kwargs) -> list[NodeSpec]:
 class NodeProcess:
     """A running node: its process and the lines it printed."""
 
-    def __init__(self, spec: NodeSpec, out: IO[str] | None, env: Mapping[str, str] | None) -> None:
+    def __init__(self, spec: NodeSpec, out: IO[str] | None, env: Mapping[str, str] | None,
+                 lifeline_fd: int | None = None) -> None:
         self.spec = spec
         self.name = spec.name
         self.lines: list[str] = []
         self.stop_requested = False
         self._out = out
         self._cond = threading.Condition()
+        child_env = dict(env if env is not None else os.environ, RCUTILS_COLORIZED_OUTPUT='0')
+        if lifeline_fd is not None:
+            child_env.update(lifeline_env(lifeline_fd))
         self.proc = subprocess.Popen(
-            spec.argv(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1,
-            env=dict(env if env is not None else os.environ, RCUTILS_COLORIZED_OUTPUT='0'),
-            start_new_session=True)
+            spec.argv(lifeline=lifeline_fd is not None), stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT, text=True, bufsize=1, env=child_env,
+            start_new_session=True, pass_fds=() if lifeline_fd is None else (lifeline_fd,))
         self._reader = threading.Thread(target=self._pump, name=f'log-{self.name}', daemon=True)
         self._reader.start()
 
@@ -157,8 +173,22 @@ class NodeProcess:
         self._reader.join(timeout_s)
 
 
+def lifeline_env(read_fd: int) -> dict[str, str]:
+    """Environment for :mod:`pneu_twin.lifeline` in a child started from this thread."""
+    from pneu_twin import lifeline
+    env = {lifeline.FD_ENV: str(read_fd), lifeline.PID_ENV: str(os.getpid())}
+    # the kernel's parent-death signal follows the thread that forks: only the main
+    # thread lives as long as the launcher
+    if threading.current_thread() is threading.main_thread():
+        env[lifeline.PDEATHSIG_ENV] = '1'
+    return env
+
+
 class Launcher:
     """Starts :class:`NodeSpec` processes and stops them in order.
+
+    The nodes also end when this process ends without stopping them (see
+    :mod:`pneu_twin.lifeline`): they watch a pipe only this process writes.
 
     :param out: where prefixed log lines go (None: kept only, e.g. in tests).
     :param env: environment of the children (default: this process's).
@@ -168,6 +198,7 @@ class Launcher:
         self.out = out
         self.env = env
         self.nodes: dict[str, NodeProcess] = {}
+        self._lifeline: tuple[int, int] | None = None   # (read, write) ends of the pipe
 
     def __enter__(self) -> Launcher:
         return self
@@ -176,8 +207,10 @@ class Launcher:
         self.stop()
 
     def start(self, specs: Iterable[NodeSpec]) -> None:
+        if self._lifeline is None:
+            self._lifeline = os.pipe()     # both ends close-on-exec; the read end is passed
         for spec in specs:
-            self.nodes[spec.name] = NodeProcess(spec, self.out, self.env)
+            self.nodes[spec.name] = NodeProcess(spec, self.out, self.env, self._lifeline[0])
 
     def __getitem__(self, name: str) -> NodeProcess:
         return self.nodes[name]
@@ -225,6 +258,10 @@ class Launcher:
                 pass
         for node in self.nodes.values():
             node.join_output()
+        if self._lifeline is not None:
+            for fd in self._lifeline:
+                os.close(fd)
+            self._lifeline = None
         return {n.name: n.returncode for n in self.nodes.values()}
 
     def _say(self, text: str) -> None:

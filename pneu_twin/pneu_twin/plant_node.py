@@ -28,9 +28,18 @@ Modes (parameter ``mode``):
     wall clock (a late tick catches up the periods that are due, at most
     MAX_CATCH_UP, beyond which the loop re-bases and logs an overrun).  A valve whose last
     command is older than ``command_timeout_s`` (or that never had one) is driven to
-    5 V (spool centred) and that is logged once, until commands come back.  On exit
-    the node logs the achieved period and the delay from a state's publication to the
-    receipt of the command answering it (p50/p99).
+    5 V (spool centred) and that is logged once, until commands come back (default
+    0.5 s, chosen from measured delays: see DEFAULT_COMMAND_TIMEOUT_S).  On exit the
+    node logs the achieved period, the delay from a state's publication to the
+    receipt of the command answering it (p50/p99/max), how many times each valve was
+    centred by the timeout and the longest gap between two commands of each valve.
+
+One twin per domain (:mod:`pneu_control.graph_guard`; parameter ``check_graph``):
+the plant checks every 0.5 s that it is the only publisher of the states (and of
+``/clock``) and that each valve has one publisher, writes a random run id into
+``header.frame_id`` of its states, and refuses a command echoing another run's id.
+It publishes nothing until discovery has had 1 s to find a rival.  On a rival it
+logs one line naming the ``ROS_DOMAIN_ID`` and the other node and exits 3.
 
 In both modes a NaN or out-of-range (outside 0-10 V) command is refused with a log
 and that valve's last valid command holds (5 V before any).  With ``duration_s`` > 0
@@ -58,7 +67,9 @@ from rclpy.qos import QoSProfile
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 
+from pneu_control.graph_guard import CONFLICT_EXIT, GraphGuard, is_run_id, new_run_id
 from pneu_control.logic import VALVE_CENTRE_V
+from pneu_control.runtime import AnyDone, init
 from pneu_control.qos import (AXES, CLOCK_QOS, CLOCK_TOPIC, STATE_QOS, VALVE_QOS, set_stamp,
                               spin, stamp_ns, state_topic, valve_topic)
 from pneu_interfaces.msg import CylinderState, ValveCommand
@@ -67,6 +78,14 @@ from pneu_twin.model.plant import CommandError, Plant, check_voltage
 
 MODES = ('lockstep', 'realtime')
 STARTUP_REPUBLISH_S = 0.1
+# Default age [s] of the last valve command beyond which real time centres the valve.
+# From measured answer delays (benchmarks/bench_graph.py, README "Running the graph"):
+# healthy controllers on this 2-core machine answer within 1-2 ms (p99) idle, but with
+# two busy CPU loops beside the graph the longest gap between two commands of a valve
+# reaches 60-130 ms (a descheduled process); 0.1 s tripped there.  0.5 s is about 4x
+# the worst gap measured, and a dead controller's valve is still centred within half a
+# second (at most ~0.2 m of travel at the preset's top speed of ~0.4 m/s).
+DEFAULT_COMMAND_TIMEOUT_S = 0.5
 WAIT_REPORT_S = 2.0
 MAX_CATCH_UP = 20
 
@@ -144,7 +163,13 @@ class PlantNode(Node):
         Plant(params, self.period_s).step(VALVE_CENTRE_V, VALVE_CENTRE_V)
 
         self.done = Future()
+        self.conflict: str | None = None
+        # the identity of this run, in header.frame_id of every state; controllers echo
+        # it, so a command answering another plant is recognised (graph_guard)
+        self.run_id = new_run_id()
         self._state_msgs = {axis: CylinderState() for axis in AXES}
+        for msg in self._state_msgs.values():
+            msg.header.frame_id = self.run_id
         self._clock_msg = ClockMsg()
         state_qos = QoSProfile(depth=int(get('state_history_depth')), history=STATE_QOS.history,
                                reliability=STATE_QOS.reliability, durability=STATE_QOS.durability)
@@ -161,6 +186,12 @@ class PlantNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.stale_commands = 0
         self.refused_commands = 0
+        self._guard = None
+        if get('check_graph'):
+            topics = [state_topic(a) for a in AXES] + [valve_topic(a) for a in AXES]
+            if self.mode == 'lockstep':
+                topics.append(CLOCK_TOPIC)
+            self._guard = GraphGuard(self, 'plant', topics, on_conflict=self._on_conflict)
         if self.mode == 'lockstep':
             self._init_lockstep()
         else:
@@ -188,10 +219,17 @@ class PlantNode(Node):
                 description=f'initial piston position of cylinder {axis.upper()} [m] '
                             '(unset: the preset\'s), in [0, stroke]',
                 floating_point_range=_float_range(0.0, 10.0), **ro))
-        self.declare_parameter('command_timeout_s', 0.1, ParameterDescriptor(
+        self.declare_parameter('command_timeout_s', DEFAULT_COMMAND_TIMEOUT_S, ParameterDescriptor(
             description='realtime: a valve command older than this [s] drives that valve to '
-                        '5 V (centred)', additional_constraints='> 0',
+                        '5 V (centred). Default 0.5 s: about 4x the longest gap between two '
+                        'commands of healthy controllers measured with two busy CPU loops '
+                        'beside the graph on 2 cores (60-130 ms); idle they answer within '
+                        '1-2 ms', additional_constraints='> 0',
             floating_point_range=_float_range(0.0, 3600.0)))
+        self.declare_parameter('check_graph', True, ParameterDescriptor(
+            description='stop (exit status 3) when another node publishes the states, '
+                        '/clock or the valve commands on this ROS domain: a second twin; '
+                        'false only for tests that inject commands', **ro))
         self.declare_parameter('duration_s', 0.0, ParameterDescriptor(
             description='stop after this much plant time [s] and exit 0; 0 = run until stopped',
             floating_point_range=_float_range(0.0, 1e6), **ro))
@@ -250,7 +288,33 @@ class PlantNode(Node):
         if not self.done.done():
             self.done.set_result(True)
 
+    def _on_conflict(self, line: str) -> None:
+        """Another twin shares the domain: say so once and stop (exit CONFLICT_EXIT)."""
+        self.conflict = line
+        self.get_logger().error(line)
+        if self.mode == 'realtime':
+            self._timer.cancel()
+        self._finish()
+
+    def _foreign(self, axis: str, msg: ValveCommand) -> bool:
+        """True (and the run stopped) when a command answers another plant's states."""
+        run = msg.header.frame_id
+        if not run or run == self.run_id or not is_run_id(run):
+            return False     # ours, or a client that claims no run
+        what = (f'a command on {valve_topic(axis)} answers plant run {run}, not this '
+                f'plant\'s run {self.run_id}')
+        if self._guard is not None:
+            self._guard.report(self._guard.run_conflict(what))
+        else:
+            self.get_logger().warning(f'ignored: {what}', throttle_duration_sec=1.0)
+        return True
+
+    def _discovery_settled(self) -> bool:
+        return self._guard is None or self._guard.settled
+
     def _on_valve(self, axis: str, msg: ValveCommand) -> None:
+        if self.done.done() or self._foreign(axis, msg):
+            return
         if self.mode == 'lockstep':
             self._on_valve_lockstep(axis, msg)
         else:
@@ -268,7 +332,7 @@ class PlantNode(Node):
                                                clock=self._steady)
 
     def _peers_ready(self) -> tuple[bool, str]:
-        missing = []
+        missing = [] if self._discovery_settled() else ['discovery to settle (graph check)']
         for axis in AXES:
             n_sub = self._state_pubs[axis].get_subscription_count()
             if n_sub < self._min_subscribers:
@@ -334,6 +398,8 @@ class PlantNode(Node):
     # --- real time --------------------------------------------------------------------
     def _init_realtime(self) -> None:
         self._last_rx = {axis: None for axis in AXES}     # monotonic receipt of last valid
+        self._longest_gap_s = {axis: 0.0 for axis in AXES}   # between two valid commands
+        self._timeouts_per_valve = {axis: 0 for axis in AXES}
         self._timed_out = {axis: True for axis in AXES}
         self._never_logged = {axis: False for axis in AXES}
         self._published_at: dict[int, float] = {}
@@ -351,6 +417,8 @@ class PlantNode(Node):
         now = time.monotonic()
         self._ticks.append(now)
         if not self._started_rt:
+            if not self._discovery_settled():
+                return      # another twin on the domain would get (and answer) our states
             self._started_rt = True
             self._t0_rt = now
             self._stamp_origin_ns = self.get_clock().now().nanoseconds
@@ -383,6 +451,7 @@ class PlantNode(Node):
                         self._never_logged[axis] = True
                     else:
                         self._timeouts += 1
+                        self._timeouts_per_valve[axis] += 1
                         self.get_logger().error(
                             f'valve {axis}: last command {now - last:.4f} s old > '
                             f'command_timeout_s {self.command_timeout_s:g} s; centred (5 V)')
@@ -409,6 +478,9 @@ class PlantNode(Node):
                 self._delays.append(now - sent)
         if self._valid_voltage(axis, msg) is None:
             return      # refused: the held command keeps its age
+        last = self._last_rx[axis]
+        if last is not None and now - last > self._longest_gap_s[axis]:
+            self._longest_gap_s[axis] = now - last
         self._last_rx[axis] = now
         if self._timed_out[axis]:
             self._timed_out[axis] = False
@@ -431,10 +503,14 @@ class PlantNode(Node):
                   f'{np.percentile(ticks, 99):.4f} max {ticks.max():.3f} ms'
                   if steps.size > 1 else 'no period')
         delay = (f'answer delay p50 {np.percentile(delays, 50):.4f} ms p99 '
-                 f'{np.percentile(delays, 99):.4f} ms (n {delays.size})'
+                 f'{np.percentile(delays, 99):.4f} ms max {delays.max():.3f} ms (n {delays.size})'
                  if delays.size else 'no answers')
+        timeouts = ' '.join(f'{a} {self._timeouts_per_valve[a]}' for a in AXES)
+        gaps = ' '.join(f'{a} {self._longest_gap_s[a] * 1e3:.1f} ms' for a in AXES)
         return (f'realtime summary: {self.plant.steps} steps, {period}, {delay}, '
-                f'timeouts {self._timeouts}, refused {self.refused_commands}, overruns {self.overruns}')
+                f'timeouts {self._timeouts} (centred by command_timeout_s '
+                f'{self.command_timeout_s:g} s: {timeouts}), longest command gap {gaps}, '
+                f'refused {self.refused_commands}, overruns {self.overruns}')
 
     def flush(self, timeout_s: float = 2.0) -> None:
         """Wait (bounded) until the subscribers acknowledged the last states."""
@@ -443,16 +519,19 @@ class PlantNode(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
+    # without rclpy's signal handlers: they shut the context down under a running timer,
+    # whose publish then fails with FATAL "publisher's context is invalid" (runtime.py)
+    stop = init(args)
     try:
         node = PlantNode()
     except (InvalidParameterValueException, StartupError) as error:
         print(f'plant: error: {error}', file=sys.stderr)
+        stop.restore()
         rclpy.try_shutdown()
         return 1
     try:
-        spin(node, until=node.done)
-        if node.done.done():
+        spin(node, until=AnyDone(node.done, stop))
+        if node.done.done() and node.conflict is None and not stop.done():
             node.flush()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -460,7 +539,8 @@ def main(args=None) -> int:
         print(f'[pneu_plant] {node.summary()}', file=sys.stderr, flush=True)
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+        stop.restore()
+    return CONFLICT_EXIT if node.conflict else 0
 
 
 if __name__ == '__main__':

@@ -1,10 +1,18 @@
 """Start the twin's node graph (plant, two controllers, splitter; recorder on request).
 
 Each node runs in its own process and its log lines are shown prefixed with the
-node's name.  Ctrl-C stops all of them (SIGINT, then SIGTERM/SIGKILL after a grace
-period).  With --duration the plant stops after that much plant time and the
-launcher then stops the rest.  Exit status: 0 when the run ended as asked, 1 when a
-node died (or failed to start), 130 after Ctrl-C.
+node's name.  Ctrl-C, SIGTERM and SIGHUP stop all of them (SIGINT, then
+SIGTERM/SIGKILL after a grace period); if the launcher is killed outright the nodes
+end by themselves (pneu_twin.lifeline).  With --duration the plant stops after that
+much plant time and the launcher then stops the rest.  Exit status: 0 when the run
+ended as asked, 1 when a node died (or failed to start) or another twin shares the
+ROS domain, 130 after Ctrl-C or SIGTERM, 129 after SIGHUP.
+
+One twin per ROS domain: a scenario run (--sim-time with --setpoint and --duration)
+claims a free ROS_DOMAIN_ID of its own unless ROS_DOMAIN_ID is set, as `pneu demo`
+does.  Otherwise the launcher first looks for twin nodes already on the domain and
+refuses to start beside them; while running, every node watches for a second twin
+(pneu_control.graph_guard) and the launcher reports a conflict in one line.
 
 --sim-time runs lock-step: the plant owns /clock and advances only when both
 controllers answered; with --setpoint the controllers wait for it, so the step
@@ -17,6 +25,7 @@ import argparse
 import math
 import signal
 import sys
+from dataclasses import dataclass
 
 from pneu_twin.cli import UsageError
 
@@ -36,6 +45,64 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='also run the recorder node, writing this MCAP file')
     parser.add_argument('--period', type=float, default=1e-3, metavar='S',
                         help='control period [s] (default 0.001)')
+
+
+EXIT_SIGNALS = {signal.SIGTERM: 130, signal.SIGHUP: 129}
+
+
+class Stop(KeyboardInterrupt):
+    """A stop signal (SIGTERM, SIGHUP) handled like Ctrl-C; carries the exit status."""
+
+    def __init__(self, status: int) -> None:
+        super().__init__()
+        self.status = status
+
+
+def _raise_stop(signum, _frame) -> None:
+    raise Stop(EXIT_SIGNALS[signal.Signals(signum)])
+
+
+@dataclass
+class DomainChoice:
+    """The ROS_DOMAIN_ID of a run.
+
+    :param lease: the claim held for the run, or None when the user chose the id.
+    :param added_env: variables this run put into ``os.environ`` (taken out again).
+    """
+
+    domain_id: int
+    lease: object | None = None
+    added_env: tuple[str, ...] = ()
+
+    def release(self) -> None:
+        import os
+        for key in self.added_env:
+            os.environ.pop(key, None)
+        if self.lease is not None:
+            self.lease.release()
+
+
+def claim_domain_if_unset(scenario: bool) -> DomainChoice:
+    """The ROS_DOMAIN_ID this run uses; a scenario claims a free one unless the user set one."""
+    import os
+    if scenario and 'ROS_DOMAIN_ID' not in os.environ:
+        from pneu_twin.domain import claim_domain
+        lease = claim_domain()
+        added = {k: v for k, v in lease.env().items() if k not in os.environ}
+        os.environ.update(added)
+        return DomainChoice(lease.domain_id, lease, tuple(added))
+    return DomainChoice(int(os.environ.get('ROS_DOMAIN_ID', '0') or 0))
+
+
+def conflict_report(launcher, domain_id: int) -> str | None:
+    """One line when a node stopped because another twin shares the domain."""
+    from pneu_control.graph_guard import CONFLICT_EXIT
+    who = [n.name for n in launcher.nodes.values() if n.returncode == CONFLICT_EXIT]
+    if not who:
+        return None
+    return (f'[launch] error: another twin graph shares ROS_DOMAIN_ID {domain_id} '
+            f'(seen by {", ".join(who)}); its data and ours are mixed, this run is void: '
+            'stop the other one or set a free ROS_DOMAIN_ID')
 
 
 # A lock-step setpoint applies from state 0; it is stamped 1 ns, the first instant on
@@ -63,13 +130,27 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f'--record: folder {output.parent} does not exist')
         if output.exists():
             raise UsageError(f'--record: {output} exists (the recorder does not overwrite)')
+    scenario = bool(args.sim_time and args.setpoint is not None and args.duration is not None)
+    domain = claim_domain_if_unset(scenario)
+    domain_id = domain.domain_id
+    if domain.lease is None:
+        from pneu_control.graph_guard import probe_domain
+        present = probe_domain()
+        if present:
+            topic, node = present[0]
+            print(f'[launch] error: ROS_DOMAIN_ID {domain_id} already has a twin graph '
+                  f'(node {node} publishes {topic}); stop it or set a free ROS_DOMAIN_ID',
+                  flush=True)
+            return 1
+    print(f'[launch] ROS_DOMAIN_ID {domain_id}' + (' (claimed: free)' if domain.lease else ''),
+          flush=True)
     specs = graph_for_params(params, args.params, sim_time=args.sim_time,
                              duration_s=args.duration or 0.0,
                              wait_for_setpoint=args.sim_time and args.setpoint is not None,
                              record=args.record, plant_parameters={'period_s': args.period})
     launcher = Launcher(out=sys.stdout)
     setpoint = None
-    previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    previous = {s: signal.signal(s, _raise_stop) for s in EXIT_SIGNALS}
     status = 0
     try:
         launcher.start(specs)
@@ -78,7 +159,11 @@ def run(args: argparse.Namespace) -> int:
                                        stamp_ns=FIRST_INSTANT_NS if args.sim_time else None)
             print(f'[launch] setpoint {args.setpoint:g} m published (latched)', flush=True)
         outcome = launcher.wait(until='plant')
-        if outcome == 'died':
+        conflict = conflict_report(launcher, domain_id)
+        if conflict:
+            print(conflict, flush=True)
+            status = 1
+        elif outcome == 'died':
             for node in launcher.died():
                 print(f'[launch] {node.name} died (exit status {node.returncode})', flush=True)
             status = 1
@@ -87,15 +172,25 @@ def run(args: argparse.Namespace) -> int:
             status = 1
         else:
             print('[launch] scenario done; stopping the other nodes', flush=True)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as stop:
         print('[launch] interrupted; stopping the nodes', flush=True)
-        status = 130
+        status = stop.status if isinstance(stop, Stop) else 130
     finally:
+        # a second signal during the orderly stop must not cut it short
+        for signum in EXIT_SIGNALS:
+            signal.signal(signum, signal.SIG_IGN)
         codes = launcher.stop()
         if setpoint is not None:
             setpoint.close()
-        signal.signal(signal.SIGTERM, previous)
-    bad = {name: rc for name, rc in codes.items() if rc not in (0, None) and status != 130}
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        domain.release()
+    if status == 0:
+        conflict = conflict_report(launcher, domain_id)   # found while stopping
+        if conflict:
+            print(conflict, flush=True)
+            return 1
+    bad = {name: rc for name, rc in codes.items() if rc not in (0, None) and status < 128}
     if bad and status == 0:
         print(f'[launch] nodes exited with errors: {bad}', flush=True)
         status = 1

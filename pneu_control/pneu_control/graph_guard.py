@@ -1,0 +1,232 @@
+"""One twin per ROS domain: a node notices a second instance of its role and stops.
+
+Two twins on one ``ROS_DOMAIN_ID`` share every topic: their controllers answer each
+other's plants, their splitters overwrite each other's setpoints, their recorders
+record both.  Nothing in DDS forbids it, so every twin node checks for it itself.
+
+Two mechanisms, because each leaves a window the other closes:
+
+- **Publisher counts** (:class:`GraphGuard`): each node names the twin topics that must
+  have exactly one publisher (a plant: the two states, ``/clock`` in lock-step and the
+  two valves; a controller: its valve and its state; a splitter: the two axis
+  setpoints).  A second publisher on any of them is a rival.  The graph is checked every
+  :data:`CHECK_PERIOD_S` for the life of the node; discovery is asynchronous, so a node
+  that must not act on somebody else's graph (the plant before its first state) waits
+  until :attr:`GraphGuard.settled`, i.e. :data:`DISCOVERY_SETTLE_S` after start-up.
+- **A run identity** (:func:`new_run_id`, :class:`RunTracker`): the plant writes a
+  random id into ``header.frame_id`` of its states; a controller echoes the id of the
+  state it answers into its command.  A plant refuses a command naming another run, and
+  a controller that sees states of two runs interleave stops: data from another graph
+  is caught at its first message, not at the next graph check.
+
+Either way the node logs one line naming the ``ROS_DOMAIN_ID`` and the other node and
+exits with :data:`CONFLICT_EXIT`; ``pneu launch`` reports it and exits 1.
+
+The counting and the run bookkeeping are ROS-free (plain functions and classes);
+only :class:`GraphGuard` and :func:`probe_domain` touch rclpy.
+"""
+from __future__ import annotations
+
+import secrets
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+
+# Exit status of a node that stopped because another twin shares its domain.
+CONFLICT_EXIT = 3
+# How often a node looks at the graph [s].
+CHECK_PERIOD_S = 0.5
+# Time after start-up within which discovery has found the participants already on
+# the domain [s].  Measured on this 2-core machine (benchmarks/bench_graph.py): a new
+# participant counts an existing publisher within 0.05-0.3 s, under two busy loops
+# too; 1 s leaves margin without delaying a run noticeably.
+DISCOVERY_SETTLE_S = 1.0
+RUN_ID_PREFIX = 'pneu_run:'
+RUN_ID_HEX = 12      # hex digits: every id has the same length (bulk CDR decoding)
+
+
+@dataclass(frozen=True)
+class Endpoint:
+    """A publisher as graph introspection reports it.
+
+    :param node: fully qualified node name (``/plant``), or rmw's placeholder when
+        the node is not yet known.
+    """
+
+    node: str
+
+
+def rival_line(domain_id: int, who: str, topic: str, publishers: Sequence[Endpoint]) -> str | None:
+    """The one-line conflict report for ``topic``, or None when it has at most one publisher.
+
+    :param who: the reporting node (``plant``).
+    """
+    if len(publishers) <= 1:
+        return None
+    names = ', '.join(sorted(p.node for p in publishers))
+    return (f'graph conflict on ROS_DOMAIN_ID {domain_id}: {topic} has {len(publishers)} '
+            f'publishers (nodes {names}) where only one belongs; another twin (or another node '
+            f'of role {who}) runs on this domain; stop it or give each twin its own '
+            'ROS_DOMAIN_ID')
+
+
+def new_run_id() -> str:
+    """A fresh identity for one plant run (``pneu_run:`` + 12 hex digits, fixed length)."""
+    return RUN_ID_PREFIX + secrets.token_hex(RUN_ID_HEX // 2)
+
+
+def is_run_id(text: str) -> bool:
+    return text.startswith(RUN_ID_PREFIX) and len(text) == len(RUN_ID_PREFIX) + RUN_ID_HEX
+
+
+class RunTracker:
+    """Which plant run a stream of messages comes from.
+
+    The first run id seen is adopted.  Another id replaces it (a restarted plant),
+    and the old one is retired; a retired id coming back means two plants publish at
+    once.  Text that is not a run id (an empty ``frame_id``: a plant or a tool that
+    claims no identity) is not judged.
+    """
+
+    def __init__(self) -> None:
+        self.current: str | None = None
+        self._retired: set[str] = set()
+
+    def observe(self, text: str) -> tuple[bool, str | None]:
+        """Note one message's id.
+
+        :returns: (changed, conflict): ``changed`` when a new run was adopted,
+            ``conflict`` a reason when two runs interleave (else None).
+        """
+        if text == self.current or not is_run_id(text):
+            return False, None
+        if text in self._retired:
+            return False, f'states of plant runs {self.current} and {text} interleave'
+        if self.current is not None:
+            self._retired.add(self.current)
+        self.current = text
+        return True, None
+
+
+class GraphGuard:
+    """Checks that ``topics`` have one publisher each (this node's), now and every
+    :data:`CHECK_PERIOD_S`; on a rival calls ``on_conflict(line)`` once.
+
+    :param node: the rclpy node (its graph API and a steady-clock timer are used).
+    :param role: how the node is named in the report (``plant``).
+    :param topics: topics on which only one publisher belongs.
+    :param on_conflict: called with the one-line report (default: log it as an error
+        and complete :attr:`failed`).
+    """
+
+    def __init__(self, node, role: str, topics: Iterable[str],
+                 on_conflict: Callable[[str], None] | None = None) -> None:
+        from rclpy.clock import Clock, ClockType
+        from rclpy.task import Future
+        self._node = node
+        self.role = role
+        self.topics = tuple(topics)
+        self.failed = Future()      # completes with the report line
+        self.conflict: str | None = None
+        self._on_conflict = on_conflict
+        self._started = time.monotonic()
+        self._clean_since: float | None = None
+        self._timer = node.create_timer(CHECK_PERIOD_S, self.check,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    @property
+    def domain_id(self) -> int:
+        return int(self._node.context.get_domain_id())
+
+    @property
+    def settled(self) -> bool:
+        """True once discovery has had its time and the last check found no rival."""
+        return (self.conflict is None and self._clean_since is not None
+                and time.monotonic() - self._started >= DISCOVERY_SETTLE_S)
+
+    def check(self) -> str | None:
+        """Look at the graph now; returns the conflict line, if any."""
+        if self.conflict is not None:
+            return self.conflict
+        for topic in self.topics:
+            if self._node.count_publishers(topic) <= 1:
+                continue
+            publishers = [Endpoint(_qualified(info.node_namespace, info.node_name))
+                          for info in self._node.get_publishers_info_by_topic(topic)]
+            line = rival_line(self.domain_id, self.role, topic, publishers)
+            if line is not None:
+                self.report(line)
+                return line
+        if self._clean_since is None:
+            self._clean_since = time.monotonic()
+        return None
+
+    def report(self, line: str) -> None:
+        """Declare a conflict (also for one found another way, e.g. by a run id)."""
+        if self.conflict is not None:
+            return
+        self.conflict = line
+        self._timer.cancel()
+        if self._on_conflict is not None:
+            self._on_conflict(line)
+        else:
+            self._node.get_logger().error(line)
+        if not self.failed.done():
+            self.failed.set_result(line)
+
+    def run_conflict(self, what: str) -> str:
+        """The one-line report for a run-identity conflict (``what`` says what was seen)."""
+        return (f'graph conflict on ROS_DOMAIN_ID {self.domain_id}: {what}; another twin '
+                'runs on this domain; stop it or give each twin its own ROS_DOMAIN_ID')
+
+
+def attach_guard(node, role: str, topics: Iterable[str]) -> GraphGuard | None:
+    """Declare the node's ``check_graph`` parameter and, when true, start its guard.
+
+    One call for a node to opt in (the splitter and the controllers use it); the
+    node's ``main`` then goes through :func:`pneu_control.runtime.run_node`.
+    """
+    from rcl_interfaces.msg import ParameterDescriptor
+    check = node.declare_parameter('check_graph', True, ParameterDescriptor(
+        description='stop (exit status 3) when another node publishes this node\'s twin '
+                    'topics on the ROS domain (a second twin); false only for tests that '
+                    'inject messages', read_only=True)).value
+    return GraphGuard(node, role, topics) if check else None
+
+
+def _qualified(namespace: str, name: str) -> str:
+    return (namespace.rstrip('/') + '/' + name) if namespace else '/' + name
+
+
+def twin_publisher_topics() -> tuple[str, ...]:
+    """Topics only a twin's own nodes publish (a publisher there means a twin node)."""
+    from pneu_control.qos import AXES, axis_setpoint_topic, state_topic, valve_topic
+    return tuple(f(axis) for f in (state_topic, valve_topic, axis_setpoint_topic) for axis in AXES)
+
+
+def probe_domain(settle_s: float = DISCOVERY_SETTLE_S) -> list[tuple[str, str]]:
+    """Twin nodes already on this process's ROS domain, after ``settle_s`` of discovery.
+
+    Uses its own rclpy context (created and shut down here).
+
+    :returns: (topic, node) for every publisher on :func:`twin_publisher_topics`.
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    context = Context()
+    rclpy.init(context=context, args=[])
+    try:
+        node = Node('pneu_domain_probe', context=context, enable_rosout=False,
+                    start_parameter_services=False)
+        try:
+            time.sleep(settle_s)   # discovery runs in DDS threads; nothing to spin
+            found = []
+            for topic in twin_publisher_topics():
+                for info in node.get_publishers_info_by_topic(topic):
+                    found.append((topic, _qualified(info.node_namespace, info.node_name)))
+            return found
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
