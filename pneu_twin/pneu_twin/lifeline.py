@@ -17,9 +17,10 @@ cross-talks with the next run.  Two mechanisms, from the environment the launche
 - ``PNEU_LIFELINE_PDEATHSIG`` (Linux): ``prctl(PR_SET_PDEATHSIG, SIGTERM)``, the
   kernel's own parent-death signal, which needs no Python thread to run.  The
   launcher asks for it only when it starts nodes from its main thread: the signal
-  fires when the *thread* that forked the child ends.  After setting it the parent
-  pid is compared with ``PNEU_LIFELINE_PID``, closing the race of a launcher that
-  died before the call.
+  fires when the *thread* that forked the child ends.  When it is set the pipe is not
+  watched (one SIGTERM, not two: a second signal during a clean stop means "stop
+  now").  After setting it the parent pid is compared with ``PNEU_LIFELINE_PID``,
+  closing the race of a launcher that died before the call.
 
 Once the launcher is gone so is the reader of this process's output pipe; writes to
 it would raise BrokenPipeError in the middle of a clean stop.  Standard output and
@@ -98,12 +99,15 @@ def install() -> None:
     sys.stdout = BrokenPipeSafe(sys.stdout)
     sys.stderr = BrokenPipeSafe(sys.stderr)
     parent = int(os.environ.pop(PID_ENV, '0') or 0)
-    if os.environ.pop(PDEATHSIG_ENV, '') == '1':
-        set_parent_death_signal()
     fd_text = os.environ.pop(FD_ENV, '')
-    if fd_text:
+    kernel = os.environ.pop(PDEATHSIG_ENV, '') == '1' and set_parent_death_signal()
+    if fd_text and not kernel:
+        # one mechanism only: a second SIGTERM while a node closes its files means
+        # "stop now" to the recorder, which would then leave its bag without a footer
         threading.Thread(target=_watch, args=(int(fd_text),), name='lifeline',
                          daemon=True).start()
+    elif fd_text:
+        os.close(int(fd_text))
     if parent and os.getppid() != parent:
         _parent_gone()      # the launcher died before we could watch it
 
