@@ -109,7 +109,7 @@ class ControllerNode(Node):
         if conflict is None and changed and self.count_publishers(state_topic(self.axis)) > 1:
             conflict = f'{state_topic(self.axis)} carries a second plant run ({run_id})'
         if conflict is not None:
-            self.guard.report(self.guard.run_conflict(conflict))
+            self.guard.report(self.guard.run_conflict(conflict, state_topic(self.axis)))
             return True
         if changed:
             self.get_logger().info(f'answering plant run {run_id}')

@@ -36,6 +36,9 @@ from dataclasses import dataclass
 CONFLICT_EXIT = 3
 # How often a node looks at the graph [s].
 CHECK_PERIOD_S = 0.5
+# A node that found a rival stays on the graph this long [s] before it stops, so that
+# the rival's own checks find it too and both sides fail.
+LINGER_S = 2 * CHECK_PERIOD_S
 # Time after start-up within which discovery has found the participants already on
 # the domain [s].  Measured on this 2-core machine (benchmarks/bench_graph.py): a new
 # participant counts an existing publisher within 0.05-0.3 s, under two busy loops
@@ -115,8 +118,9 @@ class GraphGuard:
     :param node: the rclpy node (its graph API and a steady-clock timer are used).
     :param role: how the node is named in the report (``plant``).
     :param topics: topics on which only one publisher belongs.
-    :param on_conflict: called with the one-line report (default: log it as an error
-        and complete :attr:`failed`).
+    :param on_conflict: called with the one-line report at once (default: log it as
+        an error).  :attr:`failed` completes :data:`LINGER_S` later: the node should
+        stop acting at once and exit when :attr:`failed` is done.
     """
 
     def __init__(self, node, role: str, topics: Iterable[str],
@@ -131,8 +135,9 @@ class GraphGuard:
         self._on_conflict = on_conflict
         self._started = time.monotonic()
         self._clean_since: float | None = None
-        self._timer = node.create_timer(CHECK_PERIOD_S, self.check,
-                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._timer = node.create_timer(CHECK_PERIOD_S, self.check, clock=self._steady)
+        self._linger = None
 
     @property
     def domain_id(self) -> int:
@@ -171,13 +176,24 @@ class GraphGuard:
             self._on_conflict(line)
         else:
             self._node.get_logger().error(line)
-        if not self.failed.done():
-            self.failed.set_result(line)
+        self._linger = self._node.create_timer(LINGER_S, self._fail, clock=self._steady)
 
-    def run_conflict(self, what: str) -> str:
-        """The one-line report for a run-identity conflict (``what`` says what was seen)."""
-        return (f'graph conflict on ROS_DOMAIN_ID {self.domain_id}: {what}; another twin '
-                'runs on this domain; stop it or give each twin its own ROS_DOMAIN_ID')
+    def _fail(self) -> None:
+        self._linger.cancel()
+        if not self.failed.done():
+            self.failed.set_result(self.conflict)
+
+    def run_conflict(self, what: str, topic: str) -> str:
+        """The one-line report for a run-identity conflict.
+
+        :param what: what was seen.
+        :param topic: where; its publishers are named.
+        """
+        names = ', '.join(sorted(_qualified(i.node_namespace, i.node_name)
+                                 for i in self._node.get_publishers_info_by_topic(topic)))
+        return (f'graph conflict on ROS_DOMAIN_ID {self.domain_id}: {what} (publishers of '
+                f'{topic}: {names or "none known yet"}); another twin runs on this domain; '
+                'stop it or give each twin its own ROS_DOMAIN_ID')
 
 
 def attach_guard(node, role: str, topics: Iterable[str]) -> GraphGuard | None:

@@ -186,12 +186,12 @@ class PlantNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.stale_commands = 0
         self.refused_commands = 0
-        self._guard = None
+        self.guard = None
         if get('check_graph'):
             topics = [state_topic(a) for a in AXES] + [valve_topic(a) for a in AXES]
             if self.mode == 'lockstep':
                 topics.append(CLOCK_TOPIC)
-            self._guard = GraphGuard(self, 'plant', topics, on_conflict=self._on_conflict)
+            self.guard = GraphGuard(self, 'plant', topics, on_conflict=self._on_conflict)
         if self.mode == 'lockstep':
             self._init_lockstep()
         else:
@@ -294,7 +294,7 @@ class PlantNode(Node):
         self.get_logger().error(line)
         if self.mode == 'realtime':
             self._timer.cancel()
-        self._finish()
+        # no more states; the process exits when the guard's `failed` completes
 
     def _foreign(self, axis: str, msg: ValveCommand) -> bool:
         """True (and the run stopped) when a command answers another plant's states."""
@@ -303,17 +303,17 @@ class PlantNode(Node):
             return False     # ours, or a client that claims no run
         what = (f'a command on {valve_topic(axis)} answers plant run {run}, not this '
                 f'plant\'s run {self.run_id}')
-        if self._guard is not None:
-            self._guard.report(self._guard.run_conflict(what))
+        if self.guard is not None:
+            self.guard.report(self.guard.run_conflict(what, valve_topic(axis)))
         else:
             self.get_logger().warning(f'ignored: {what}', throttle_duration_sec=1.0)
         return True
 
     def _discovery_settled(self) -> bool:
-        return self._guard is None or self._guard.settled
+        return self.guard is None or self.guard.settled
 
     def _on_valve(self, axis: str, msg: ValveCommand) -> None:
-        if self.done.done() or self._foreign(axis, msg):
+        if self.done.done() or self.conflict or self._foreign(axis, msg):
             return
         if self.mode == 'lockstep':
             self._on_valve_lockstep(axis, msg)
@@ -342,6 +342,8 @@ class PlantNode(Node):
         return not missing, ', '.join(missing)
 
     def _lockstep_housekeeping(self) -> None:
+        if self.conflict:
+            return
         now = time.monotonic()
         if self.plant.steps == 0 and self._current_ns is None:
             ready, missing = self._peers_ready()
@@ -530,7 +532,7 @@ def main(args=None) -> int:
         rclpy.try_shutdown()
         return 1
     try:
-        spin(node, until=AnyDone(node.done, stop))
+        spin(node, until=AnyDone(node.done, stop, node.guard and node.guard.failed))
         if node.done.done() and node.conflict is None and not stop.done():
             node.flush()
     except (KeyboardInterrupt, ExternalShutdownException):
