@@ -7,7 +7,15 @@
    (one step = the plant's two states out, two commands back);
 3. real time: the same graph with the 1 ms wall-clock loop for 3 s; the plant's
    achieved period and the delay from a state's publication to the plant's receipt
-   of the command answering it (p50/p99).
+   of the command answering it (p50/p99);
+4. command timeout: the real-time graph for REALTIME_TIMEOUT_S with the valve
+   timeout out of the way (60 s), once as the machine is and once with two busy CPU
+   loops beside it: answer delays (p50/p99/max) and the longest gap between two
+   commands of each valve, the figure ``command_timeout_s`` must exceed (the plant's
+   default is chosen from these, see DEFAULT_COMMAND_TIMEOUT_S in plant_node.py);
+   then the default itself under the two loops, counting timeouts;
+5. discovery: how long a new participant takes to see a publisher already on the
+   domain (what the graph guard's DISCOVERY_SETTLE_S must cover), idle and busy.
 """
 from __future__ import annotations
 
@@ -20,6 +28,8 @@ import time
 RAW_S = 3.0
 LOCKSTEP_S = 5.0
 REALTIME_S = 3.0
+REALTIME_TIMEOUT_S = 10.0
+DISCOVERY_TRIALS = 5
 
 
 def pong() -> None:
@@ -86,11 +96,12 @@ def raw_round_trips() -> float:
     return float(re.search(r'rate ([\d.]+)', out).group(1))
 
 
-def run_graph(sim_time: bool, duration_s: float) -> str:
+def run_graph(sim_time: bool, duration_s: float, plant_parameters: dict | None = None) -> str:
     from pneu_twin.launcher import Launcher, LatchedSetpoint, graph_for_params
     from pneu_twin.model.params import load_params
     specs = graph_for_params(load_params('paper'), 'paper', sim_time=sim_time,
-                             duration_s=duration_s, wait_for_setpoint=sim_time)
+                             duration_s=duration_s, wait_for_setpoint=sim_time,
+                             plant_parameters=plant_parameters)
     with Launcher(out=None) as launcher:
         launcher.start(specs)
         setpoint = LatchedSetpoint(0.1, node_name='bench_setpoint')
@@ -103,6 +114,78 @@ def run_graph(sim_time: bool, duration_s: float) -> str:
     if outcome != 'done':
         raise RuntimeError(f'graph run ended {outcome}:\n{out}')
     return next(line for line in out.splitlines() if 'summary' in line)
+
+
+class BusyLoops:
+    """Two processes spinning a core each, for as long as the ``with`` lasts."""
+
+    CODE = 'while True: pass'
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.procs: list[subprocess.Popen] = []
+
+    def __enter__(self) -> BusyLoops:
+        self.procs = [subprocess.Popen([sys.executable, '-c', self.CODE]) for _ in range(self.n)]
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for proc in self.procs:
+            proc.kill()
+            proc.wait(10)
+
+
+def command_timeout_figures() -> None:
+    """Answer delays and command gaps of healthy controllers, idle and with two busy loops."""
+    from pneu_twin.plant_node import DEFAULT_COMMAND_TIMEOUT_S
+    for busy in (0, 2):
+        with BusyLoops(busy):
+            line = run_graph(False, REALTIME_TIMEOUT_S, {'command_timeout_s': 60.0})
+        delay = re.search(r'answer delay (.*?\(n \d+\))', line).group(1)
+        gap = re.search(r'longest command gap (a [\d.]+ ms b [\d.]+ ms)', line).group(1)
+        print(f'real time {REALTIME_TIMEOUT_S:g} s, {busy} busy loops beside, load '
+              f'{os.getloadavg()[0]:.2f}: answer delay {delay}; longest command gap {gap}',
+              flush=True)
+    with BusyLoops(2):
+        line = run_graph(False, REALTIME_TIMEOUT_S)
+    centred = re.search(r'timeouts (\d+ \(.*?\))', line).group(1)
+    print(f'default command_timeout_s {DEFAULT_COMMAND_TIMEOUT_S:g} s, 2 busy loops, '
+          f'{REALTIME_TIMEOUT_S:g} s: timeouts {centred}', flush=True)
+
+
+def discovery_s() -> float:
+    """Seconds until a new participant counts a publisher already on the domain."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.node import Node
+    context = Context()
+    start = time.monotonic()
+    rclpy.init(context=context, args=[])
+    node = Node('bench_discovery', context=context, enable_rosout=False)
+    try:
+        while node.count_publishers('/bench/back') < 1:
+            if time.monotonic() - start > 30:
+                raise RuntimeError('no publisher discovered in 30 s')
+            time.sleep(0.005)
+        return time.monotonic() - start
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def discovery_figures() -> None:
+    child = subprocess.Popen([sys.executable, __file__, '--pong'], env=os.environ.copy())
+    try:
+        time.sleep(3.0)    # let the pong process start and announce itself
+        for busy in (0, 2):
+            with BusyLoops(busy):
+                times = [discovery_s() for _ in range(DISCOVERY_TRIALS)]
+            print(f'discovery of an existing publisher, {busy} busy loops: '
+                  f'{min(times) * 1e3:.0f}-{max(times) * 1e3:.0f} ms over {DISCOVERY_TRIALS} '
+                  f'new participants', flush=True)
+    finally:
+        child.send_signal(2)
+        child.wait(10)
 
 
 def main() -> None:
@@ -122,6 +205,8 @@ def main() -> None:
     print(f'  {line.split("] ", 1)[-1]}')
     line = run_graph(False, REALTIME_S)
     print(f'real time, {REALTIME_S:g} s: {line.split("summary: ", 1)[-1]}', flush=True)
+    command_timeout_figures()
+    discovery_figures()
     lease.release()
 
 
@@ -130,5 +215,11 @@ if __name__ == '__main__':
         pong()
     elif '--ping' in sys.argv:
         ping()
+    elif '--timeout-only' in sys.argv:      # parts 4 and 5 alone
+        from pneu_twin.domain import claim_domain
+        lease = claim_domain()   # held (the lock file) until the process exits
+        os.environ.update(lease.env())
+        command_timeout_figures()
+        discovery_figures()
     else:
         main()

@@ -91,11 +91,14 @@ class LockstepRun:
 
 def run_lockstep(duration_s: float, setpoint_m: float = 0.1, preset: str = 'paper',
                  during: Callable[[StateRecorder], Callable[[], None]] | None = None,
-                 timeout_s: float = 90.0) -> LockstepRun:
+                 timeout_s: float = 90.0,
+                 node_parameters: dict[str, dict[str, object]] | None = None) -> LockstepRun:
     """One lock-step scenario of the real graph with this process recording the states.
 
     :param during: given the recorder, returns a function called while spinning
         (e.g. to publish bad input).
+    :param node_parameters: more parameters per node (e.g. ``check_graph: False`` for the
+        nodes whose topics a test injects into, which would otherwise see a rival).
     """
     params = load_params(preset)
     # a state history as long as the run: this process is outside the handshake and,
@@ -103,7 +106,8 @@ def run_lockstep(duration_s: float, setpoint_m: float = 0.1, preset: str = 'pape
     specs = graph_for_params(params, preset, sim_time=True, duration_s=duration_s,
                              wait_for_setpoint=True, extra_state_subscribers=1,
                              plant_parameters={'state_history_depth':
-                                               int(round(duration_s * 1e3)) + 10})
+                                               int(round(duration_s * 1e3)) + 10},
+                             node_parameters=node_parameters)
     recorder = StateRecorder()
     every = during(recorder) if during else None
     setpoint = None

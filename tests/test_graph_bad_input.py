@@ -111,7 +111,11 @@ def test_stale_lockstep_commands_are_ignored_and_logged():
                 pub.publish(msg)
         return every
 
-    run = run_lockstep(duration, during=inject)
+    # the test is a second publisher of /pneu/a/valve on purpose: the plant and
+    # controller a must not take it for another twin
+    run = run_lockstep(duration, during=inject,
+                       node_parameters={'plant': {'check_graph': False},
+                                        'controller_a': {'check_graph': False}})
     plant = run.logs['plant']
     assert run.plant_rc == 0, plant
     assert 'ignored stale command on /pneu/a/valve: state_stamp 999.000000 s' in plant or \

@@ -16,11 +16,12 @@ pytest.importorskip('rclpy')
 from graph_helpers import StateRecorder  # noqa: E402
 from pneu_twin.launcher import Launcher, LatchedSetpoint, graph_for_params  # noqa: E402
 from pneu_twin.model.params import load_params  # noqa: E402
+from pneu_twin.plant_node import DEFAULT_COMMAND_TIMEOUT_S  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
 PERIOD_NS = 1_000_000
-TIMEOUT_S = 0.1
+TIMEOUT_S = DEFAULT_COMMAND_TIMEOUT_S   # 0.1 s tripped with healthy controllers under load
 
 
 def test_realtime_period_and_command_timeout():

@@ -29,7 +29,7 @@ Modes (parameter ``mode``):
     MAX_CATCH_UP, beyond which the loop re-bases and logs an overrun).  A valve whose last
     command is older than ``command_timeout_s`` (or that never had one) is driven to
     5 V (spool centred) and that is logged once, until commands come back (default
-    0.5 s, chosen from measured delays: see DEFAULT_COMMAND_TIMEOUT_S).  On exit the
+    1 s, chosen from measured gaps: see DEFAULT_COMMAND_TIMEOUT_S).  On exit the
     node logs the achieved period, the delay from a state's publication to the
     receipt of the command answering it (p50/p99/max), how many times each valve was
     centred by the timeout and the longest gap between two commands of each valve.
@@ -79,13 +79,13 @@ from pneu_twin.model.plant import CommandError, Plant, check_voltage
 MODES = ('lockstep', 'realtime')
 STARTUP_REPUBLISH_S = 0.1
 # Default age [s] of the last valve command beyond which real time centres the valve.
-# From measured answer delays (benchmarks/bench_graph.py, README "Running the graph"):
-# healthy controllers on this 2-core machine answer within 1-2 ms (p99) idle, but with
-# two busy CPU loops beside the graph the longest gap between two commands of a valve
-# reaches 60-130 ms (a descheduled process); 0.1 s tripped there.  0.5 s is about 4x
-# the worst gap measured, and a dead controller's valve is still centred within half a
-# second (at most ~0.2 m of travel at the preset's top speed of ~0.4 m/s).
-DEFAULT_COMMAND_TIMEOUT_S = 0.5
+# From measured gaps between two commands of healthy controllers (benchmarks/
+# bench_graph.py part 4, 10 s real-time runs on the 2 shared cores, other work beside):
+# up to 126 ms as the machine was, up to 348 ms with two busy CPU loops beside (a
+# descheduled controller); 0.1 s tripped in both.  1 s is about 3x the worst gap.  It
+# bounds how long a dead controller's last command holds; it cannot bound the travel
+# (the preset moves at up to 1.3 m/s: a full stroke takes about 0.3 s).
+DEFAULT_COMMAND_TIMEOUT_S = 1.0
 WAIT_REPORT_S = 2.0
 MAX_CATCH_UP = 20
 
@@ -221,10 +221,10 @@ class PlantNode(Node):
                 floating_point_range=_float_range(0.0, 10.0), **ro))
         self.declare_parameter('command_timeout_s', DEFAULT_COMMAND_TIMEOUT_S, ParameterDescriptor(
             description='realtime: a valve command older than this [s] drives that valve to '
-                        '5 V (centred). Default 0.5 s: about 4x the longest gap between two '
+                        '5 V (centred). Default 1 s: about 3x the longest gap between two '
                         'commands of healthy controllers measured with two busy CPU loops '
-                        'beside the graph on 2 cores (60-130 ms); idle they answer within '
-                        '1-2 ms', additional_constraints='> 0',
+                        'beside the graph on 2 shared cores (348 ms; 126 ms without the '
+                        'loops)', additional_constraints='> 0',
             floating_point_range=_float_range(0.0, 3600.0)))
         self.declare_parameter('check_graph', True, ParameterDescriptor(
             description='stop (exit status 3) when another node publishes the states, '
