@@ -100,3 +100,13 @@ def test_a_second_plant_started_by_hand_stops_both_plants():
         if first.proc.poll() is None:
             first.proc.terminate()
             first.finish(60.0)
+
+
+def test_a_scenario_run_claims_a_free_domain_unless_one_is_set():
+    """Without ROS_DOMAIN_ID a scenario claims a free one: never the one this session holds."""
+    env = {k: v for k, v in os.environ.items() if k != 'ROS_DOMAIN_ID'}
+    run = Pneu('launch', '--sim-time', '--setpoint', '0.1', '--duration', '0.1', env=env)
+    assert run.finish(120.0) == 0, run.output()[-3000:]
+    line = next(l for l in run.lines if l.startswith('[launch] ROS_DOMAIN_ID'))
+    claimed = int(line.split()[2])
+    assert line.endswith('(claimed: free)') and claimed != int(os.environ['ROS_DOMAIN_ID']), line
