@@ -10,9 +10,11 @@ Two mechanisms, because each leaves a window the other closes:
   have exactly one publisher (a plant: the two states, ``/clock`` in lock-step and the
   two valves; a controller: its valve and its state; a splitter: the two axis
   setpoints).  A second publisher on any of them is a rival.  The graph is checked every
-  :data:`CHECK_PERIOD_S` for the life of the node; discovery is asynchronous, so a node
-  that must not act on somebody else's graph (the plant before its first state) waits
-  until :attr:`GraphGuard.settled`, i.e. :data:`DISCOVERY_SETTLE_S` after start-up.
+  :data:`CHECK_PERIOD_S` for the life of the node; discovery is asynchronous, so the
+  plant publishes its first state only once :attr:`GraphGuard.settled`, i.e.
+  :data:`DISCOVERY_SETTLE_S` after start-up.  Counts alone leave a window: up to one
+  check period after data started to cross, and discovery that takes longer than the
+  settling time.
 - **A run identity** (:func:`new_run_id`, :class:`RunTracker`): the plant writes a
   random id into ``header.frame_id`` of its states; a controller echoes the id of the
   state it answers into its command.  A plant refuses a command naming another run, and
@@ -39,10 +41,13 @@ CHECK_PERIOD_S = 0.5
 # A node that found a rival stays on the graph this long [s] before it stops, so that
 # the rival's own checks find it too and both sides fail.
 LINGER_S = 2 * CHECK_PERIOD_S
-# Time after start-up within which discovery has found the participants already on
-# the domain [s].  Measured on this 2-core machine (benchmarks/bench_graph.py): a new
-# participant counts an existing publisher within 0.05-0.3 s, under two busy loops
-# too; 1 s leaves margin without delaying a run noticeably.
+# Time after start-up the plant gives discovery before its first state [s].  Measured
+# on the 2 shared cores (benchmarks/bench_graph.py part 5): a new participant counts
+# an existing publisher after 0.12-0.3 s mostly, but up to 3 s now and then (Fast DDS's
+# initial announcements missed, then its 3 s announcement period), idle or beside two
+# busy loops.  No wait covers the worst case at an acceptable cost; none needs to: no
+# data crosses between participants before they have discovered each other, and from
+# then on the periodic check and the run id catch it.  1 s covers the usual case.
 DISCOVERY_SETTLE_S = 1.0
 RUN_ID_PREFIX = 'pneu_run:'
 RUN_ID_HEX = 12      # hex digits: every id has the same length (bulk CDR decoding)
