@@ -91,7 +91,8 @@ def test_a_second_plant_started_by_hand_stops_both_plants():
         assert rogue.returncode == 3, rogue.stdout + rogue.stderr
         conflict = [l for l in (rogue.stdout + rogue.stderr).splitlines() if 'graph conflict' in l]
         assert conflict and f'ROS_DOMAIN_ID {os.environ["ROS_DOMAIN_ID"]}' in conflict[0]
-        assert '/plant' in conflict[0], conflict[0]      # names the other node
+        # names the other node: the first graph's plant, or its controller answering it
+        assert '/plant' in conflict[0] or '/controller_' in conflict[0], conflict[0]
         assert first.finish(60.0) == 1, first.output()[-3000:]
         errors = [line for line in first.lines if line.startswith('[launch] error:')]
         assert len(errors) == 1 and 'another twin graph shares ROS_DOMAIN_ID' in errors[0], \

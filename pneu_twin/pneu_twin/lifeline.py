@@ -22,6 +22,9 @@ cross-talks with the next run.  Two mechanisms, from the environment the launche
   now").  After setting it the parent pid is compared with ``PNEU_LIFELINE_PID``,
   closing the race of a launcher that died before the call.
 
+A Ctrl-C that lands before the node has installed its own handling (during its
+imports) ends it with status 130 and no traceback.
+
 Once the launcher is gone so is the reader of this process's output pipe; writes to
 it would raise BrokenPipeError in the middle of a clean stop.  Standard output and
 error are therefore wrapped so that a broken pipe sends the rest to /dev/null.
@@ -119,7 +122,12 @@ def main() -> None:
     module = sys.argv[1]
     install()
     sys.argv = [module, *sys.argv[2:]]
-    runpy.run_module(module, run_name='__main__', alter_sys=True)
+    try:
+        runpy.run_module(module, run_name='__main__', alter_sys=True)
+    except KeyboardInterrupt:
+        # a node stopped while it was still importing (the launcher stops a graph whose
+        # other node failed at once) has nothing to report: no traceback, status 130
+        sys.exit(130)
 
 
 if __name__ == '__main__':
