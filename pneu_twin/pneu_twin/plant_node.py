@@ -416,11 +416,11 @@ class PlantNode(Node):
         self._timer = self.create_timer(self.period_s, self._tick, clock=self._steady)
 
     def _tick(self) -> None:
+        if not self._started_rt and not self._discovery_settled():
+            return      # another twin on the domain would get (and answer) our states
         now = time.monotonic()
         self._ticks.append(now)
         if not self._started_rt:
-            if not self._discovery_settled():
-                return      # another twin on the domain would get (and answer) our states
             self._started_rt = True
             self._t0_rt = now
             self._stamp_origin_ns = self.get_clock().now().nanoseconds
