@@ -80,9 +80,10 @@ MODES = ('lockstep', 'realtime')
 STARTUP_REPUBLISH_S = 0.1
 # Default age [s] of the last valve command beyond which real time centres the valve.
 # From measured gaps between two commands of healthy controllers (benchmarks/
-# bench_graph.py part 4, 10 s real-time runs on the 2 shared cores, other work beside):
-# up to 126 ms as the machine was, up to 348 ms with two busy CPU loops beside (a
-# descheduled controller); 0.1 s tripped in both.  1 s is about 3x the worst gap.  It
+# bench_graph.py part 4, 10 s real-time runs on the 2 shared cores, other work beside,
+# load average 4-17): up to 126-285 ms as the machine was, 327-348 ms with two busy CPU
+# loops beside (a descheduled controller); 0.1 s tripped in both.  1 s is about 3x
+# the worst gap, and tripped in none of those runs.  It
 # bounds how long a dead controller's last command holds; it cannot bound the travel
 # (the preset moves at up to 1.3 m/s: a full stroke takes about 0.3 s).
 DEFAULT_COMMAND_TIMEOUT_S = 1.0
@@ -223,8 +224,8 @@ class PlantNode(Node):
             description='realtime: a valve command older than this [s] drives that valve to '
                         '5 V (centred). Default 1 s: about 3x the longest gap between two '
                         'commands of healthy controllers measured with two busy CPU loops '
-                        'beside the graph on 2 shared cores (348 ms; 126 ms without the '
-                        'loops)', additional_constraints='> 0',
+                        'beside the graph on 2 shared cores (348 ms; up to 285 ms without '
+                        'the loops)', additional_constraints='> 0',
             floating_point_range=_float_range(0.0, 3600.0)))
         self.declare_parameter('check_graph', True, ParameterDescriptor(
             description='stop (exit status 3) when another node publishes the states, '
