@@ -447,10 +447,16 @@ def test_damaged_bags_give_a_bag_error_or_the_true_data_never_anything_else(tmp_
             continue
         outcomes.add('run')
         for got, want in ((run.a, full.a), (run.b, full.b)):
-            np.testing.assert_array_equal(got.t_s, want.t_s[:len(got.t_s)])
-            np.testing.assert_array_equal(got.position_m, want.position_m[:len(got.t_s)])
-            np.testing.assert_array_equal(got.pressure_cap_pa, want.pressure_cap_pa[:len(got.t_s)])
-    assert 'error' in outcomes
+            # The true samples (a skipped chunk leaves a hole, a cut leaves a prefix) ...
+            where = np.searchsorted(want.t_s, got.t_s)
+            np.testing.assert_array_equal(got.t_s, want.t_s[where])
+            np.testing.assert_array_equal(got.position_m, want.position_m[where])
+            np.testing.assert_array_equal(got.pressure_cap_pa, want.pressure_cap_pa[where])
+            # ... and never fewer without saying so.
+            if len(got.t_s) < len(want.t_s):
+                outcomes.add('partial')
+                assert run.truncated or any('skipped' in note for note in run.notes), trial
+    assert 'partial' in outcomes     # damage is seen, and said
 
 
 def test_a_bag_defining_the_type_differently_is_refused(tmp_path):

@@ -7,6 +7,7 @@ and a simulated one are analysed by the same code.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -67,6 +68,11 @@ class Run:
     :param truncated: the source ended early (a bag cut short); the series hold what
         could be read.
     :param source: where the run came from (a file path, or ``simulation``).
+    :param notes: how the source was read, one line each (skipped chunks, a missing
+        summary, where a cut file ends); empty for a clean read.
+    :param losses: per topic, the recorder's delivery counts (objects with
+        ``received``, ``lost`` (None = unknown) and ``method``); None when unknown (a
+        bag without the recorder's record); a simulation loses nothing (``{}``).
     """
 
     a: AxisSeries
@@ -76,6 +82,8 @@ class Run:
     setpoint_b: SetpointEvents = field(default_factory=SetpointEvents.empty)
     truncated: bool = False
     source: str = ''
+    notes: tuple[str, ...] = ()
+    losses: dict[str, Any] | None = field(default_factory=dict)
 
     def total_position_m(self) -> tuple[np.ndarray, np.ndarray]:
         """Total position X = x_a + x_b [m] on A's time base (B linearly interpolated).

@@ -21,7 +21,14 @@ sends, or a publisher stamping with another clock) by its receipt.  Samples are
 sorted by these times, so the order in the file does not matter.
 
 A file cut short (a recorder killed with SIGKILL, a disk full) is read up to the last
-complete record the library can parse and flagged ``truncated``.
+complete record the library can parse and flagged ``truncated``; a file whose messages
+are all there but whose summary or footer is cut off or damaged is read in full and
+gets a note saying so.  A chunk that fails its CRC or does not decompress is skipped,
+the rest of the file is read, and the skipped chunk is reported (byte range, log
+times and, when the file's index tells, the messages per topic it held), so that the
+analysis sees the hole it leaves.  The recorder's own count of lost messages (the
+``pneu_twin.recording`` metadata record, :mod:`.recording_info`) is read too; a bag
+without it has unknown losses.
 """
 from __future__ import annotations
 
@@ -35,12 +42,14 @@ import numpy as np
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import InvalidMagic
 from mcap.reader import SeekingReader
-from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.records import (Channel, Chunk, DataEnd, Footer, Message, MessageIndex, Metadata,
+                          Schema)
+from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
 from mcap.summary import Summary
 
 from ..run import AxisSeries, Run, SetpointEvents
 from . import cdr
+from .recording_info import RECORDING_METADATA, TopicLoss, decode_recording, merge_recordings
 from .schemas import SEPARATOR, field_types
 from .topics import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC, STATE_A_TOPIC,
                      STATE_B_TOPIC, TOPICS_BY_NAME)
@@ -74,6 +83,36 @@ class TopicData:
 
 
 @dataclass(frozen=True)
+class SkippedChunk:
+    """A chunk that could not be read and was skipped.
+
+    :param file: the file it is in.
+    :param offset: its first byte in the file.
+    :param length: its length [bytes].
+    :param log_time_ns: (first, last) log time of its messages [ns], None when unknown.
+    :param messages: messages per topic it held (from the file's message indexes),
+        None when the file does not tell.
+    :param reason: why it could not be read.
+    """
+
+    file: Path
+    offset: int
+    length: int
+    log_time_ns: tuple[int, int] | None
+    messages: dict[str, int] | None
+    reason: str
+
+    def describe(self) -> str:
+        """One line for the user."""
+        held = ('' if self.messages is None else ', holding ' + ', '.join(
+            f'{n} on {topic}' for topic, n in sorted(self.messages.items())))
+        when = '' if self.log_time_ns is None else (
+            f', log times {self.log_time_ns[0] / 1e9:.3f}-{self.log_time_ns[1] / 1e9:.3f} s')
+        return (f'skipped the chunk at bytes {self.offset}-{self.offset + self.length} of '
+                f'{self.file.name}{when}{held}: {self.reason}')
+
+
+@dataclass(frozen=True)
 class BagContents:
     """What :func:`read_topics` found.
 
@@ -82,12 +121,20 @@ class BagContents:
     :param other_topics: topics in the bag that were not decoded (not asked for or
         not twin topics).
     :param files: the ``.mcap`` files read.
+    :param skipped: chunks that could not be read.
+    :param notes: what the user should know about how the file was read (one line
+        each): a missing summary, skipped chunks, where a cut file ends.
+    :param losses: the recorder's per-topic delivery counts; None when the bag has no
+        ``pneu_twin.recording`` record (losses unknown).
     """
 
     topics: dict[str, TopicData]
     truncated: bool
     other_topics: tuple[str, ...] = ()
     files: tuple[Path, ...] = field(default_factory=tuple)
+    skipped: tuple[SkippedChunk, ...] = ()
+    notes: tuple[str, ...] = ()
+    losses: dict[str, TopicLoss] | None = None
 
 
 class _GrowingColumns:
@@ -202,6 +249,24 @@ class _FileDecoder:
         self.others: set[str] = set()
         self.message_count = 0
         self.expected: dict[int, int] = {}     # channel id -> messages, from statistics
+        self.skipped: list[SkippedChunk] = []
+        self.notes: list[str] = []
+        self.recording: dict[str, TopicLoss] | None = None
+
+    def skip(self, chunk_offset: int, chunk_length: int, log_time_ns: tuple[int, int] | None,
+             messages_by_channel: dict[int, int] | None, error: Exception) -> None:
+        """Note a chunk that could not be read."""
+        messages = None
+        if messages_by_channel is not None:
+            messages = {}
+            for channel_id, count in messages_by_channel.items():
+                accumulator = self.by_channel.get(channel_id)
+                topic = accumulator.topic if accumulator is not None else f'channel {channel_id}'
+                messages[topic] = messages.get(topic, 0) + count
+        reason = (f'CRC mismatch ({error})' if isinstance(error, CRCValidationError)
+                  else f'{type(error).__name__}: {error}'.splitlines()[0])
+        self.skipped.append(SkippedChunk(self.path, chunk_offset, chunk_length, log_time_ns,
+                                         messages, reason))
 
     def take(self, record: object) -> None:
         kind = type(record)
@@ -217,6 +282,12 @@ class _FileDecoder:
             self.schemas[record.id] = record
         elif kind is Channel and record.id not in self.by_channel:
             self.by_channel[record.id] = self._accumulator_for(record)
+        elif kind is Metadata and record.name == RECORDING_METADATA:
+            try:
+                self.recording = decode_recording(record.metadata)
+            except (ValueError, KeyError, TypeError) as error:
+                self.notes.append(f'{self.path.name}: {RECORDING_METADATA} record not '
+                                  f'understood ({error}): losses unknown')
 
     def _accumulator_for(self, channel: Channel) -> _TopicAccumulator | None:
         """The accumulator a channel's messages go to, or None to skip them."""
@@ -249,40 +320,98 @@ def _summary(stream: BinaryIO) -> Summary | None:
         return None
 
 
+def _chunk_message_counts(stream: BinaryIO, offsets: dict[int, int]) -> dict[int, int] | None:
+    """Messages per channel id of one chunk, from its message index records (which lie
+    outside the chunk, so a damaged chunk still has them); None when unreadable."""
+    counts: dict[int, int] = {}
+    try:
+        for channel_id, offset in offsets.items():
+            stream.seek(offset + 1 + 8)                    # past opcode and length
+            counts[channel_id] = len(MessageIndex.read(ReadDataStream(stream)).records)
+    except Exception:  # noqa: BLE001 - a damaged index: the count is unknown
+        return None
+    return counts
+
+
 def _read_indexed(stream: BinaryIO, summary: Summary, decoder: _FileDecoder) -> None:
     """Read the chunks the summary indexes, in file order, skipping the message indexes
-    (a streaming read parses one record per message there, for nothing)."""
+    (a streaming read parses one record per message there, for nothing).  A chunk that
+    does not read (CRC, decompression) is skipped and noted; so is its message count."""
     if summary.statistics is not None:
         decoder.expected = dict(summary.statistics.channel_message_counts)
     for record in (*summary.schemas.values(), *summary.channels.values()):
         decoder.take(record)
     for index in sorted(summary.chunk_indexes, key=lambda i: i.chunk_start_offset):
-        stream.seek(index.chunk_start_offset + 1 + 8)      # past opcode and length
-        chunk = Chunk.read(ReadDataStream(stream))
-        # CRCs on: a damaged chunk must be an error, not silently different numbers.
-        for record in breakup_chunk(chunk, validate_crc=True):
+        try:
+            stream.seek(index.chunk_start_offset + 1 + 8)      # past opcode and length
+            chunk = Chunk.read(ReadDataStream(stream))
+            # CRCs on: a damaged chunk must be skipped, not read as different numbers.
+            records = breakup_chunk(chunk, validate_crc=True)
+        except Exception as error:  # noqa: BLE001 - CRC, zstd, lz4, struct errors alike
+            decoder.skip(index.chunk_start_offset, index.chunk_length,
+                         (index.message_start_time, index.message_end_time),
+                         _chunk_message_counts(stream, index.message_index_offsets), error)
+            continue
+        for record in records:
             decoder.take(record)
+    for metadata_index in summary.metadata_indexes:
+        if metadata_index.name == RECORDING_METADATA:
+            stream.seek(metadata_index.offset + 1 + 8)
+            decoder.take(Metadata.read(ReadDataStream(stream)))
 
 
-def _read_streaming(stream: BinaryIO, size: int, decoder: _FileDecoder) -> bool:
-    """Read record by record from the start; returns True when the file was cut short."""
-    records = StreamReader(stream, validate_crcs=True).records
+def _read_streaming(stream: BinaryIO, size: int, decoder: _FileDecoder,
+                    summary: Summary | None) -> bool:
+    """Read record by record from the start; returns True when the file was cut short.
+
+    Chunks are taken whole and broken up here, so that one that does not read is
+    skipped and the records after it are still read.
+    """
+    indexes = {i.chunk_start_offset: i for i in summary.chunk_indexes} if summary else {}
+    records = StreamReader(stream, emit_chunks=True, validate_crcs=True).records
+    read_up_to = 0
     while True:
+        position = stream.tell()
         try:
             record = next(records)
         except StopIteration:
             return True   # ended without a footer
         except InvalidMagic:
             raise BagError(f'{decoder.path}: not an MCAP file') from None
+        except CRCValidationError as error:
+            if isinstance(error.record, DataEnd) and decoder.skipped:
+                return False      # the data section's CRC fails because of the skipped chunk
+            raise BagError(f'{decoder.path}: damaged outside its chunks ({error})') from None
         except Exception as error:  # noqa: BLE001 - the library signals a cut file
             # with several types (EndOfFile, struct.error, zstd errors, ...)
             if stream.tell() >= size:
+                decoder.notes.append(
+                    f'{decoder.path.name}: cut short at byte {size}: read every record '
+                    f'up to byte {read_up_to} ({100.0 * read_up_to / size:.1f} % of the file)')
                 return True
             raise BagError(f'{decoder.path}: unreadable MCAP record before byte '
                            f'{stream.tell()} of {size}: {error}') from None
-        if type(record) is DataEnd or type(record) is Footer:
+        kind = type(record)
+        if kind is Chunk:
+            try:
+                chunk_records = breakup_chunk(record, validate_crc=True)
+            except Exception as error:  # noqa: BLE001 - CRC, zstd, lz4, struct errors alike
+                after = stream.tell()        # the reader has consumed the whole record
+                index = indexes.get(position)
+                counts = (None if index is None else
+                          _chunk_message_counts(stream, index.message_index_offsets))
+                stream.seek(after)           # the counts moved it; the reader needs it back
+                decoder.skip(position, after - position,
+                             (record.message_start_time, record.message_end_time), counts, error)
+                read_up_to = stream.tell()
+                continue
+            for chunk_record in chunk_records:
+                decoder.take(chunk_record)
+        elif kind is DataEnd or kind is Footer:
             return False   # the rest is the summary: every message has been read
-        decoder.take(record)
+        else:
+            decoder.take(record)
+        read_up_to = stream.tell()
 
 
 def _read_file(path: Path, wanted: Collection[str] | None) -> tuple[_FileDecoder, bool]:
@@ -306,12 +435,20 @@ def _read_file(path: Path, wanted: Collection[str] | None) -> tuple[_FileDecoder
             except Exception:  # noqa: BLE001 - a damaged index: read from the start
                 pass
             else:
-                # Every message counted in the statistics was in an indexed chunk.
-                if decoder.message_count == summary.statistics.message_count:
+                # Every message counted in the statistics was in an indexed chunk, or in
+                # a skipped one whose messages the index counts.
+                skipped = [c.messages for c in decoder.skipped]
+                if all(m is not None for m in skipped) and (
+                        decoder.message_count + sum(sum(m.values()) for m in skipped)
+                        == summary.statistics.message_count):
                     return decoder, False
         decoder = _FileDecoder(path, wanted)
         stream.seek(0)
-        return decoder, _read_streaming(stream, size, decoder)
+        cut = _read_streaming(stream, size, decoder, summary)
+        if not cut and summary is None:
+            decoder.notes.append(f'{path.name}: its summary or footer is missing or damaged '
+                                 '(cut off after the last message?); every message was read')
+        return decoder, cut
 
 
 def _merge(parts: list[TopicData]) -> TopicData:
@@ -335,17 +472,26 @@ def read_topics(path: str | os.PathLike[str],
     parts: dict[str, list[TopicData]] = {}
     others: set[str] = set()
     truncated = False
+    skipped: list[SkippedChunk] = []
+    notes: list[str] = []
+    recordings: list[dict[str, TopicLoss] | None] = []
     for file in files:
         decoder, cut = _read_file(file, topics)
         truncated |= cut
         others |= decoder.others
+        skipped += decoder.skipped
+        notes += decoder.notes + [chunk.describe() for chunk in decoder.skipped]
+        recordings.append(decoder.recording)
         for topic, accumulator in decoder.accumulators.items():
             data = accumulator.result()
             if len(data):
                 parts.setdefault(topic, []).append(data)
     decoded = {topic: _merge(datas) for topic, datas in parts.items()}
+    # Losses are known only when every file says them.
+    losses = (merge_recordings(recordings)   # type: ignore[arg-type]
+              if recordings and all(r is not None for r in recordings) else None)
     return BagContents(decoded, truncated, tuple(sorted(others - set(decoded))),
-                       tuple(files))
+                       tuple(files), tuple(skipped), tuple(notes), losses)
 
 
 def sample_times_ns(data: TopicData) -> np.ndarray:
@@ -416,7 +562,8 @@ def read_run(path: str | os.PathLike[str]) -> Run:
               setpoint=_setpoints(contents.topics.get(SETPOINT_TOPIC)),
               setpoint_a=_setpoints(contents.topics.get(SETPOINT_A_TOPIC)),
               setpoint_b=_setpoints(contents.topics.get(SETPOINT_B_TOPIC)),
-              truncated=contents.truncated, source=str(path))
+              truncated=contents.truncated, source=str(path), notes=contents.notes,
+              losses=contents.losses)
     if len(run.setpoint.t_s) == 0:
         raise BagError(f'{path}: no setpoint on {SETPOINT_TOPIC}{cut}, so no step to analyse')
     if len(run.setpoint_changes().t_s) == 0:
