@@ -1,29 +1,41 @@
 """The recorder node: the twin's topics, raw, into one MCAP file the way rosbag2 does.
 
 ``ros2 run pneu_twin recorder --ros-args -p output:=run.mcap`` (or ``pneu record -o
-run.mcap``).  Thin: it subscribes, stamps and hands the bytes to
+run.mcap``).  Thin: it subscribes, stamps, counts and queues the bytes; a thread
+(:class:`~pneu_twin.bag.queued_writer.QueuedWriter`) writes them with
 :class:`~pneu_twin.bag.BagWriter`, which knows the file format.
 
-- Raw subscriptions (``raw=True``): the CDR bytes go to the file as received, never
-  deserialized and serialized again.
+- Keeping up (the graph sends ~5,000 msg/s): raw subscriptions (``raw=True``: the
+  CDR bytes go to the file as received, never deserialized), and each callback takes
+  every sample already waiting on its subscription (``take_message`` in a loop, up to
+  :data:`TAKE_BATCH`) instead of one per executor round: the SingleThreadedExecutor
+  rebuilds its wait set for every callback, which alone capped a recorder at about
+  1,300 msg/s on a loaded core.  Writing (compression, file I/O) is the writer
+  thread's, so the executor only queues.  ``benchmarks/bench_recorder.py`` measures it.
 - ``log_time`` = the node clock when the message is taken (follows ``/clock`` when
   ``use_sim_time`` is set), ``publish_time`` = the publisher's source timestamp, as
   rosbag2 records them.
-- QoS, so that nothing is dropped at 1 kHz per topic: reliable (DDS resends what the
-  reader missed) with a keep-last history of 10 000 samples, 10 s of backlog at 1 kHz,
-  so a recorder briefly starved of CPU catches up instead of overwriting samples.
-  The setpoints are latched by their publishers (transient_local), so they are
-  subscribed transient_local too, and a recorder started late still gets the
-  setpoint in force.  A publisher offering less (best effort, or a volatile setpoint)
-  does not match; rclpy then logs "offering incompatible QoS" for the topic.  Samples
-  DDS reports lost are counted and reported.
+- Losses are counted, per topic (:mod:`pneu_twin.bag.delivery`): gaps in each
+  publisher's publication sequence numbers, and for the periodic streams (states,
+  ``/clock``) the missing periods in the header stamps as a second, independent
+  check.  Both are printed at the end; the sequence count is stored in the file as
+  the ``pneu_twin.recording`` metadata record.  Several publishers on one topic at
+  once (rclpy gives no publisher id) make that topic's count unknown, said so.
+- QoS: streams reliable with a keep-last history of 10 000 samples (10 s at 1 kHz,
+  so a recorder briefly starved of CPU catches up).  Setpoint topics are subscribed
+  three times so that every conventional publisher matches: reliable +
+  transient_local depth 1 (latched publishers such as ``pneu setpoint``, and the
+  current setpoint for a late recorder), reliable + volatile depth 10 (ROS's default
+  profile) and best effort + volatile depth 10 (the sensor-data profile); a sample
+  that arrives on more than one of them is recorded once.
 - Stopping: SIGINT (Ctrl-C) and SIGTERM ask the node to stop; it first takes what
   DDS had already received by then (a recorder lagging a fast graph has a backlog in
   its reader history, which rclpy's default handlers would throw away with the
   context), then writes the file's summary and footer, so the file is complete.  A
   second signal skips the backlog.  Against SIGKILL the chunk in progress is flushed
   every ``flush_period_s`` (steady clock, 0.5 s by default), so a killed recording is
-  readable up to its last flush.
+  readable up to its last flush.  A write that fails (disk full) stops the recording
+  with one line and a non-zero status; the file stays readable up to its last chunk.
 """
 from __future__ import annotations
 
@@ -36,8 +48,7 @@ from datetime import datetime
 from typing import Any
 
 import rclpy
-from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import SubscriptionEventCallbacks, UnsupportedEventTypeError
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -45,14 +56,22 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from pneu_twin.bag import TOPICS_BY_NAME, TWIN_TOPICS, BagWriter, OfferedQos
+from pneu_twin.bag.cdr import CLOCK, CYLINDER_STATE
+from pneu_twin.bag.delivery import StampGaps, TopicDelivery
+from pneu_twin.bag.queued_writer import QueuedWriter
+from pneu_twin.bag.recording_info import TopicLoss
 
 STREAM_DEPTH = 10_000
-LATCHED_DEPTH = 10
+LATCHED_DEPTH = 1
+VOLATILE_SETPOINT_DEPTH = 10
+TAKE_BATCH = 1000        # samples taken per callback at most, so every topic gets its turn
 DEFAULT_FLUSH_PERIOD_S = 0.5
+GRAPH_CHECK_PERIOD_S = 0.5   # how often publisher counts are looked at [s]
 SPIN_PERIOD_S = 0.1      # longest wait before a stop request is noticed [s]
 DRAIN_QUIET_S = 0.2      # no message for this long: the backlog is taken [s]
 DRAIN_LATE_S = 0.2       # received this long after the stop: past the backlog [s]
 DRAIN_MAX_S = 30.0       # never drain longer than this [s]
+PERIODIC_TYPES = (CYLINDER_STATE, CLOCK)   # one sample per period: stamps checkable
 
 
 def message_class(msgtype: str) -> type:
@@ -61,15 +80,22 @@ def message_class(msgtype: str) -> type:
     return getattr(importlib.import_module(f'{package}.msg'), name)
 
 
-def subscription_qos(latched: bool) -> QoSProfile:
-    """The recorder's QoS for a topic (see the module docstring for why)."""
+def subscription_qos(latched: bool) -> tuple[QoSProfile, ...]:
+    """The recorder's QoS profiles for a topic: one per subscription it makes (see the
+    module docstring for why)."""
     if latched:
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=LATCHED_DEPTH,
-                          reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+        return (QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=LATCHED_DEPTH,
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL),
+                QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=VOLATILE_SETPOINT_DEPTH,
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.VOLATILE),
+                QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=VOLATILE_SETPOINT_DEPTH,
+                           reliability=ReliabilityPolicy.BEST_EFFORT,
+                           durability=DurabilityPolicy.VOLATILE))
+    return (QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE),)
 
 
 def offered_qos(profile: QoSProfile) -> OfferedQos:
@@ -86,6 +112,14 @@ def offered_qos(profile: QoSProfile) -> OfferedQos:
 
 def default_output() -> str:
     return datetime.now().strftime('pneu_%Y%m%d_%H%M%S.mcap')
+
+
+def _stamp_ns(data: bytes) -> int:
+    """``header.stamp`` (or ``Clock.clock``) of a raw message: the first 8 bytes after
+    the CDR encapsulation header, little- or big-endian as it says."""
+    order = 'little' if data[1] & 1 else 'big'
+    sec = int.from_bytes(data[4:8], order, signed=True)
+    return sec * 1_000_000_000 + int.from_bytes(data[8:12], order)
 
 
 class Recorder(Node):
@@ -109,46 +143,87 @@ class Recorder(Node):
             raise ValueError(f'not twin topics: {", ".join(unknown)} '
                              f'(known: {", ".join(TOPICS_BY_NAME)})')
         self.topics: tuple[str, ...] = tuple(topics)
-        self.lost: dict[str, int] = {topic: 0 for topic in topics}
+        self.delivery = {t: TopicDelivery(dedup=TOPICS_BY_NAME[t].latched) for t in topics}
+        self.stamp_gaps = {t: StampGaps() for t in topics
+                           if TOPICS_BY_NAME[t].msgtype in PERIODIC_TYPES}
         self.taken = 0                 # messages taken from DDS so far
         self.last_received_ns = 0      # DDS receive time of the last one [ns, wall clock]
-        self.writer = BagWriter(output, compression=compression, overwrite=overwrite)
-        self._topic_subscriptions = [self._subscribe(topic) for topic in topics]
-        # A steady clock: under sim time a stalled /clock must not stop the flushing.
-        self._flush_timer = self.create_timer(flush_period_s, self.writer.flush,
-                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._registered: set[str] = set()
+        self._clock = self.get_clock()
+        self.writer = QueuedWriter(BagWriter(output, compression=compression,
+                                             overwrite=overwrite), flush_period_s)
+        self._topic_subscriptions = [sub for topic in topics for sub in self._subscribe(topic)]
+        self._graph_timer = self.create_timer(GRAPH_CHECK_PERIOD_S, self._check_publishers)
         self.get_logger().info(f'recording {len(topics)} topics to {output}')
 
-    def _subscribe(self, topic: str):
-        twin = TOPICS_BY_NAME[topic]
-        callback = functools.partial(self._on_message, topic)
-        args = (message_class(twin.msgtype), topic, callback, subscription_qos(twin.latched))
-        lost = SubscriptionEventCallbacks(message_lost=functools.partial(self._on_lost, topic))
-        try:
-            return self.create_subscription(*args, raw=True, event_callbacks=lost)
-        except UnsupportedEventTypeError:   # an rmw without the message-lost event
-            return self.create_subscription(*args, raw=True)
+    @property
+    def path(self):
+        return self.writer.writer.path
 
-    def _on_message(self, topic: str, data: bytes, info: dict[str, int]) -> None:
-        log_time_ns = self.get_clock().now().nanoseconds
-        if topic not in self.writer.counts:
-            # Registered at the first message, when its publishers are known: rosbag2
-            # records the QoS they offer.
-            publishers = self.get_publishers_info_by_topic(topic)
-            self.writer.add_topic(topic, offered_qos=[offered_qos(p.qos_profile)
-                                                      for p in publishers])
-        self.writer.write(topic, data, log_time_ns, info.get('source_timestamp', log_time_ns))
+    def _subscribe(self, topic: str) -> list:
+        twin = TOPICS_BY_NAME[topic]
+        profiles = subscription_qos(twin.latched)
+        # With several subscriptions a publisher matches only some of them: that is the
+        # point, so rclpy's "incompatible QoS" warning is not shown for these.
+        quiet = SubscriptionEventCallbacks(incompatible_qos=lambda _event: None) \
+            if len(profiles) > 1 else None
+        subscriptions = []
+        for profile in profiles:
+            box: list = []
+            callback = functools.partial(self._on_message, topic, box)
+            sub = self.create_subscription(message_class(twin.msgtype), topic, callback,
+                                           profile, raw=True, event_callbacks=quiet)
+            box.append(sub)
+            subscriptions.append(sub)
+        return subscriptions
+
+    def _on_message(self, topic: str, box: list, data: bytes, info: dict[str, int]) -> None:
+        """Take this sample and every one already waiting on the same subscription."""
+        self._take(topic, data, info)
+        subscription = box[0]
+        handle = subscription.handle
+        with handle:
+            for _ in range(TAKE_BATCH):
+                taken = handle.take_message(subscription.msg_type, True)
+                if taken is None:
+                    break
+                self._take(topic, *taken)
+
+    def _take(self, topic: str, data: bytes, info: dict[str, int]) -> None:
+        log_time_ns = self._clock.now().nanoseconds
+        source_ns = info.get('source_timestamp', log_time_ns)
         self.taken += 1
         self.last_received_ns = info.get('received_timestamp') or time.time_ns()
+        if not self.delivery[topic].accept(info.get('publication_sequence_number', 0),
+                                           source_ns, data):
+            return                                   # the same sample, by another QoS
+        if topic not in self._registered:
+            # Registered at the first message, when its publishers are known: rosbag2
+            # records the QoS they offer.
+            self._registered.add(topic)
+            publishers = self.get_publishers_info_by_topic(topic)
+            self.writer.add_topic(topic, [offered_qos(p.qos_profile) for p in publishers])
+        gaps = self.stamp_gaps.get(topic)
+        if gaps is not None and len(data) >= 12:
+            gaps.add(_stamp_ns(data))
+        self.writer.write(topic, data, log_time_ns, source_ns)
 
-    def _on_lost(self, topic: str, event: Any) -> None:
-        self.lost[topic] += int(event.total_count_change)
-        self.get_logger().warning(f'{topic}: DDS reports {event.total_count_change} '
-                                  'messages lost')
+    def _check_publishers(self) -> None:
+        """Several publishers at once on a topic make its sequence count unknown."""
+        for topic, delivery in self.delivery.items():
+            if not delivery.several_publishers and self.count_publishers(topic) > 1:
+                delivery.several_publishers = True
+
+    def losses(self) -> dict[str, TopicLoss]:
+        """What was received and lost per topic, so far."""
+        return {topic: self.delivery[topic].result() for topic in self.topics}
 
     def finish(self) -> dict[str, int]:
-        """Write the summary and footer and close the file; messages per topic."""
-        counts = self.writer.close()
+        """Write the queue, the loss record, the summary and footer; close the file.
+
+        :returns: messages written per topic.
+        """
+        counts = self.writer.close(self.losses())
         return {topic: counts.get(topic, 0) for topic in self.topics}
 
     def destroy_node(self) -> None:
@@ -156,12 +231,22 @@ class Recorder(Node):
         super().destroy_node()
 
 
-def format_counts(counts: dict[str, int], lost: dict[str, int] | None = None) -> str:
-    """The per-topic report printed when a recording ends."""
+def format_counts(counts: dict[str, int], losses: dict[str, TopicLoss] | None = None,
+                  stamp_missing: dict[str, int | None] | None = None) -> str:
+    """The per-topic report printed when a recording ends: messages written, lost by
+    sequence numbers (or why unknown), and missing by header stamps."""
     width = max((len(topic) for topic in counts), default=5)
-    lines = [f'{topic:<{width}}  {count:>9} messages'
-             + (f', {lost[topic]} lost' if lost and lost.get(topic) else '')
-             for topic, count in counts.items()]
+    lines = []
+    for topic, count in counts.items():
+        line = f'{topic:<{width}}  {count:>9} messages'
+        loss = (losses or {}).get(topic)
+        if loss is not None:
+            line += (f', lost: {loss.method}' if loss.lost is None
+                     else f', {loss.lost} lost (publication sequence numbers)')
+        missing = (stamp_missing or {}).get(topic)
+        if missing is not None:
+            line += f', {missing} missing by header stamps'
+        lines.append(line)
     lines.append(f'{"total":<{width}}  {sum(counts.values()):>9} messages')
     return '\n'.join(lines)
 
@@ -217,8 +302,12 @@ def drain(node: Recorder, executor: SingleThreadedExecutor, stop: StopRequest) -
             return
 
 
+class RecordingFailed(Exception):
+    """Writing the bag failed (a full disk); the message is one line for the user."""
+
+
 def record(parameter_overrides: Sequence[Parameter] = (),
-           args: Sequence[str] | None = None) -> tuple[str, dict[str, int], dict[str, int]]:
+           args: Sequence[str] | None = None) -> tuple[str, dict[str, int], str]:
     """Run a recorder until SIGINT/SIGTERM, then take its backlog and close the file.
 
     The ros2/examples node structure (init, spin, catch KeyboardInterrupt and
@@ -227,7 +316,9 @@ def record(parameter_overrides: Sequence[Parameter] = (),
 
     :param parameter_overrides: the node's parameters (``output``, ``topics``, ...).
     :param args: command-line arguments for ``rclpy.init`` (``--ros-args ...``).
-    :returns: (file written, messages per topic, messages DDS reported lost per topic).
+    :returns: (file written, messages per topic, the per-topic report to print).
+    :raises RecordingFailed: when a write failed; the file holds what was written
+        before, readable up to its last complete chunk.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopRequest()
@@ -239,24 +330,39 @@ def record(parameter_overrides: Sequence[Parameter] = (),
         raise
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    print(f'recording to {node.writer.path} (Ctrl-C to stop)', flush=True)
+    print(f'recording to {node.path} (Ctrl-C to stop)', flush=True)
     try:
-        while stop.at_ns is None:
+        while stop.at_ns is None and node.writer.error is None:
             executor.spin_once(timeout_sec=SPIN_PERIOD_S)
-        drain(node, executor, stop)
+        if node.writer.error is None:
+            drain(node, executor, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         stop.restore()
         node.destroy_node()
         rclpy.try_shutdown()
-    return str(node.writer.path), node.finish(), dict(node.lost)
+    counts = node.finish()
+    report = format_counts(counts, node.losses(),
+                           {t: g.missing() for t, g in node.stamp_gaps.items()})
+    error = node.writer.error
+    if error is not None:
+        raise RecordingFailed(
+            f'writing {node.path} failed: {error.strerror or error} (errno {error.errno}); '
+            f'the recording stopped there, and the file is readable up to its last '
+            f'complete chunk ({node.writer.dropped} messages not written)')
+    return str(node.path), counts, report
 
 
 def main(args: Sequence[str] | None = None) -> None:
     """``ros2 run pneu_twin recorder``: record until Ctrl-C, then print the counts."""
-    path, counts, lost = record(args=args)
-    print(f'wrote {path}\n{format_counts(counts, lost)}', flush=True)
+    import sys
+    try:
+        path, _counts, report = record(args=args)
+    except RecordingFailed as error:
+        print(f'recorder: error: {error}', file=sys.stderr, flush=True)
+        sys.exit(1)
+    print(f'wrote {path}\n{report}', flush=True)
 
 
 if __name__ == '__main__':

@@ -12,18 +12,71 @@ footer that make the file complete.
 """
 from __future__ import annotations
 
+import errno
 import os
-from collections.abc import Sequence
+import tempfile
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 
 from mcap.writer import CompressionType, Writer
 
 from . import cdr
+from .recording_info import RECORDING_METADATA, TopicLoss, encode_recording
 from .schemas import OfferedQos, offered_qos_yaml, ros2msg_schema, type_hash
 from .topics import TOPICS_BY_NAME
 
 LIBRARY = 'pneu-twin bag writer (mcap-python)'
+# Free space a recording needs to start [bytes]: a minute of the graph at 1 kHz is
+# about 12 MB compressed; below this a recording would fill the disk within seconds.
+MIN_FREE_BYTES_FOR_A_BAG = 16 * 1024 * 1024
+
+
+class OutputPathError(ValueError):
+    """An output file that cannot be written; the message is one line naming the option."""
+
+
+def check_writable(path: str | os.PathLike[str], *, option: str, overwrite: bool = True,
+                   min_free_bytes: int = 0) -> Path:
+    """Refuse, before any work is done, an output file that cannot be written.
+
+    One check for every output of the ``pneu`` commands (a bag, a plot, a report):
+    the folder exists and is a folder, a file can be created in it (this catches
+    read-only file systems and permissions, also for root, by creating and removing a
+    temporary file), the path is not a folder, an existing file is not replaced
+    unless ``overwrite``, and at least ``min_free_bytes`` are free.
+
+    :param path: the file to be written.
+    :param option: the option or argument that named it, for the message (``--plot``).
+    :param overwrite: an existing file may be replaced.
+    :param min_free_bytes: least free space on the folder's file system [bytes].
+    :returns: ``path`` as a :class:`~pathlib.Path`.
+    :raises OutputPathError: naming the option, the path and what is wrong.
+    """
+    out = Path(path)
+    folder = out.parent
+    if not folder.exists():
+        raise OutputPathError(f'{option}: folder {folder} does not exist')
+    if not folder.is_dir():
+        raise OutputPathError(f'{option}: {folder} is not a folder')
+    if out.is_dir():
+        raise OutputPathError(f'{option}: {out} is a folder, not a file')
+    if out.exists() and not overwrite:
+        raise OutputPathError(f'{option}: {out} exists (it is not replaced)')
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix='.pneu-write-check-'):
+            pass
+    except OSError as error:
+        reason = ('read-only file system' if error.errno == errno.EROFS
+                  else error.strerror or str(error))
+        raise OutputPathError(f'{option}: cannot write in {folder}: {reason}') from None
+    if min_free_bytes:
+        stats = os.statvfs(folder)
+        free = stats.f_bavail * stats.f_frsize
+        if free < min_free_bytes:
+            raise OutputPathError(f'{option}: only {free / 1e6:.1f} MB free in {folder}; '
+                                  f'a recording needs at least {min_free_bytes / 1e6:.0f} MB')
+    return out
 COMPRESSIONS = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
                 'none': CompressionType.NONE}
 
@@ -119,18 +172,34 @@ class BagWriter:
         if not self._closed:
             self._mcap.flush()
 
-    def close(self) -> dict[str, int]:
+    def close(self, recording: Mapping[str, TopicLoss] | None = None) -> dict[str, int]:
         """Finish the file (summary, footer) and close it; idempotent.
 
+        :param recording: per-topic delivery counts, written as the
+            ``pneu_twin.recording`` metadata record (the recorder's; see
+            :mod:`.recording_info`); None writes none.
         :returns: messages written per topic.
         """
         if not self._closed:
             self._closed = True
             try:
+                if recording is not None:
+                    self._mcap.add_metadata(RECORDING_METADATA,
+                                            encode_recording(recording, LIBRARY))
                 self._mcap.finish()
             finally:
                 self._file.close()
         return dict(self.counts)
+
+    def abandon(self) -> None:
+        """Close the file after a write failed (a full disk): no summary, no footer,
+        no further write; the file stays readable up to its last complete chunk."""
+        if not self._closed:
+            self._closed = True
+            try:
+                self._file.close()     # closes the descriptor even when the flush fails
+            except (OSError, ValueError):
+                pass
 
     def __enter__(self) -> BagWriter:
         return self

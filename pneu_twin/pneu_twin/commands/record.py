@@ -1,12 +1,16 @@
 """Record the twin's topics to one MCAP file, as `ros2 bag record -s mcap` would.
 
 Subscribes to every twin topic (or those given), writes until Ctrl-C (or SIGTERM),
-then prints how many messages it wrote per topic.  The file is complete after Ctrl-C;
-after a kill it is readable up to its last flush (every 0.5 s).
+then prints how many messages it wrote and lost per topic.  The file is complete after
+Ctrl-C; after a kill it is readable up to its last flush (every 0.5 s).  The folder is
+checked before anything starts (exists, writable, 16 MB free); a disk that fills up
+during the recording stops it with one line and exit status 1, the file readable up
+to its last complete chunk.
 """
 from __future__ import annotations
 
 import argparse
+import sys
 
 from pneu_twin.bag import TOPICS_BY_NAME
 from pneu_twin.cli import UsageError
@@ -34,21 +38,29 @@ def run(args: argparse.Namespace) -> int:
     if unknown:
         raise UsageError(f'--topics: {", ".join(unknown)} not twin topics '
                          f'(known: {", ".join(TOPICS_BY_NAME)})')
-    if not output.parent.is_dir():
-        raise UsageError(f'-o: folder {output.parent} does not exist')
-    if output.exists() and not args.overwrite:
-        raise UsageError(f'-o: {output} exists (give --overwrite to replace it)')
+    from pneu_twin.bag.writer import (MIN_FREE_BYTES_FOR_A_BAG, OutputPathError,
+                                      check_writable)
+    try:
+        check_writable(output, option='-o', overwrite=args.overwrite,
+                       min_free_bytes=MIN_FREE_BYTES_FOR_A_BAG)
+    except OutputPathError as error:
+        hint = ' (give --overwrite to replace it)' if output.exists() else ''
+        raise UsageError(f'{error}{hint}') from None
 
     # ROS is imported here, not at the top: `pneu analyse` and `pneu --help` need none.
     from rclpy.parameter import Parameter
 
-    from pneu_twin.recorder_node import format_counts, record
-    path, counts, lost = record([
+    from pneu_twin.recorder_node import RecordingFailed, record
+    try:
+        path, counts, report = record([
         Parameter('output', value=str(output)),
         Parameter('topics', value=topics),
         Parameter('compression', value=args.compression),
         Parameter('overwrite', value=bool(args.overwrite)),
         Parameter('use_sim_time', value=bool(args.use_sim_time)),
-    ], args=[])
-    print(f'wrote {path}\n{format_counts(counts, lost)}', flush=True)
+        ], args=[])
+    except RecordingFailed as error:
+        print(f'pneu record: error: {error}', file=sys.stderr, flush=True)
+        return 1
+    print(f'wrote {path}\n{report}', flush=True)
     return 0
