@@ -15,6 +15,7 @@ from pathlib import Path
 from pneu_twin.analysis import DEFAULT_BAND, analyse_run, format_table
 from pneu_twin.bag import BagError, read_run
 from pneu_twin.cli import UsageError
+from pneu_twin.commands.output import check_output_file
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -32,8 +33,7 @@ def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.band) and 0.0 < args.band < 1.0):
         raise UsageError(f'--band must be in (0, 1), a fraction of the step size; '
                          f'got {args.band:g}')
-    if args.plot is not None and not args.plot.parent.is_dir():
-        raise UsageError(f'--plot: folder {args.plot.parent} does not exist')
+    check_output_file(args.plot, '--plot')
     try:
         recorded = read_run(args.bag)
     except BagError as error:

@@ -14,6 +14,7 @@ import argparse
 from pathlib import Path
 
 from ..cli import UsageError
+from .output import check_output_file
 
 DEFAULT_FREE = ('friction.breakaway_n', 'friction.coulomb_n', 'control.gain_v_per_m')
 
@@ -91,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
     if args.starts < 1 or args.refine < 0 or args.max_nfev < 1 or args.profile_points < 0:
         raise UsageError('--starts >= 1, --refine >= 0, --max-nfev >= 1 and '
                          '--profile-points >= 0 are needed')
+    check_output_file(args.out, '--out')    # before a fit of minutes, not after it
     try:
         base = load_params(args.params)
         free = resolve_free(args.free, base, parse_bounds(args.bounds))

@@ -57,12 +57,13 @@ def run(args: argparse.Namespace) -> int:
     if args.setpoint is not None:
         check_setpoint(repr(args.setpoint), args.params)
     if args.record is not None:
-        from pathlib import Path
-        output = Path(args.record)
-        if not output.parent.is_dir():
-            raise UsageError(f'--record: folder {output.parent} does not exist')
-        if output.exists():
-            raise UsageError(f'--record: {output} exists (the recorder does not overwrite)')
+        # Before the graph starts: a bag that cannot be written must not cost a run.
+        from pneu_twin.bag.writer import MIN_FREE_BYTES_FOR_A_BAG, OutputPathError, check_writable
+        try:
+            check_writable(args.record, option='--record', overwrite=False,
+                           min_free_bytes=MIN_FREE_BYTES_FOR_A_BAG)
+        except OutputPathError as error:
+            raise UsageError(str(error)) from None
     specs = graph_for_params(params, args.params, sim_time=args.sim_time,
                              duration_s=args.duration or 0.0,
                              wait_for_setpoint=args.sim_time and args.setpoint is not None,

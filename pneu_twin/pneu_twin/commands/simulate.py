@@ -9,6 +9,7 @@ import argparse
 import time
 
 from ..cli import UsageError
+from .output import check_output_file
 from ..model.closed_loop import SimulationResult, StepScenario, simulate
 from ..model.params import ParameterError, PlantParams, load_params
 from ..model.plant import DEFAULT_PERIOD_S
@@ -68,6 +69,7 @@ def check_band(band: float) -> None:
 
 def run(args: argparse.Namespace) -> int:
     check_band(args.band)
+    check_output_file(args.plot, '--plot')
     params = load_or_refuse(args.params)
     start = time.perf_counter()
     result = run_scenario(params, args.setpoint, args.duration)

@@ -14,6 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from pneu_twin.cli import UsageError
+from pneu_twin.commands.output import check_output_file
 
 # The study is imported inside run(): `pneu` builds every subcommand's parser at
 # start, and statsmodels would add a second to every `pneu` call.
@@ -52,6 +53,8 @@ def run(args: argparse.Namespace) -> int:
 
     if (args.table is None) == (not args.paper_example):
         raise UsageError('give either TABLE.csv or --paper-example')
+    check_output_file(args.report, '--report')
+    check_output_file(args.plot, '--plot')
     response_name = args.response or DEFAULT_RESPONSE_NAME
     unit = args.unit if args.unit is not None else (
         response_name.rsplit('_', 1)[1] if '_' in response_name else '')
