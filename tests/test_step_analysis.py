@@ -266,9 +266,12 @@ def test_json_has_exactly_the_shared_layout():
     run = synthetic_run()
     text = analyse_run(run).to_json()
     data = json.loads(text)
-    assert set(data) == {'steps'}
+    assert set(data) == {'start_s', 'losses', 'notes', 'steps'}
+    assert data['losses'] == {} and data['notes'] == []       # a clean run says so
     for step in data['steps']:
-        assert set(step) == {'t_step_s', 'setpoint_m', 'total', 'a', 'b'}
+        assert set(step) == {'t_step_s', 't_step_from_start_s', 't_end_s', 'setpoint_m',
+                             'total', 'a', 'b', 'warnings'}
+        assert step['warnings'] == []
         for name in ('total', 'a', 'b'):
             assert set(step[name]) == FIGURE_KEYS
     assert 'NaN' not in text

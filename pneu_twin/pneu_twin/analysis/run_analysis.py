@@ -12,17 +12,29 @@ of the total setpoint for all three responses, so the splitter's delay counts, a
 user sees it.  A and B are judged against their own setpoints: the one in force at
 the end of the step (``/pneu/a/setpoint``, ``/pneu/b/setpoint``), None when the run
 has none.
+
+Every step is checked (:mod:`.integrity`) and says what is wrong with its data in
+``warnings``: gaps in the state stamps, the recorder's lost messages, per-axis
+setpoints that do not add up to the total or are left over from an earlier step, a
+step that ends before it starts, and every figure left unknown by a gap.  No figure
+is computed across a gap (see :mod:`.step`); X = x_a + x_b is not formed inside a gap
+of B's states.  A wall-clock bag's times are also given from its start
+(``t_step_from_start_s``), the absolute stamps kept.
 """
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from ..run import MIN_STEP_M, Run, SetpointEvents
-from .step import DEFAULT_BAND, DEFAULT_HOLD_FRACTION, StepFigures, step_figures
+from .integrity import find_gaps, gap_warning, loss_warnings, setpoint_warnings
+from .step import DEFAULT_BAND, DEFAULT_HOLD_FRACTION, NO_SAMPLES, StepFigures, step_figures
+
+# Times beyond this [s] are wall-clock (epoch) stamps, shown from the start of the run.
+EPOCH_LIKE_S = 1e5
 
 
 @dataclass(frozen=True)
@@ -34,6 +46,9 @@ class StepAnalysis:
     :param setpoint_m: the total setpoint X after the change [m].
     :param setpoint_a_m: cylinder A's setpoint in force at the end of the step [m].
     :param setpoint_b_m: cylinder B's setpoint in force at the end of the step [m].
+    :param warnings: what is wrong with the step's data, one line each (empty: nothing).
+    :param origin_s: the start of the run [s] (its first state); times are shown from
+        it when it is a wall-clock stamp.
     """
 
     t_step_s: float
@@ -44,10 +59,14 @@ class StepAnalysis:
     b: StepFigures
     setpoint_a_m: float | None = None
     setpoint_b_m: float | None = None
+    warnings: tuple[str, ...] = ()
+    origin_s: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
-        return {'t_step_s': self.t_step_s, 'setpoint_m': self.setpoint_m,
-                'total': self.total.to_dict(), 'a': self.a.to_dict(), 'b': self.b.to_dict()}
+        return {'t_step_s': self.t_step_s, 't_step_from_start_s': self.t_step_s - self.origin_s,
+                't_end_s': self.t_end_s, 'setpoint_m': self.setpoint_m,
+                'total': self.total.to_dict(), 'a': self.a.to_dict(), 'b': self.b.to_dict(),
+                'warnings': list(self.warnings)}
 
 
 @dataclass(frozen=True)
@@ -58,19 +77,39 @@ class RunAnalysis:
     :param band: settling band used, fraction of each step's size.
     :param truncated: the run's source was cut short (its last step may be incomplete).
     :param source: where the run came from (bag path, ``simulation``).
+    :param notes: how the source was read (skipped chunks, a missing summary, ...).
+    :param losses: per topic the recorder's counts (``received``, ``lost``,
+        ``method``), None when unknown.
+    :param origin_s: the run's first state [s].
     """
 
     steps: tuple[StepAnalysis, ...]
     band: float = DEFAULT_BAND
     truncated: bool = False
     source: str = ''
+    notes: tuple[str, ...] = ()
+    losses: dict[str, Any] | None = None
+    origin_s: float = 0.0
+
+    @property
+    def wall_clock(self) -> bool:
+        """The run is timed by wall-clock (epoch) stamps."""
+        return self.origin_s > EPOCH_LIKE_S
 
     def to_dict(self) -> dict[str, Any]:
-        """``{"steps": [{"t_step_s", "setpoint_m", "total", "a", "b"}, ...]}``, each of
+        """``{"start_s", "losses", "notes", "steps": [{"t_step_s", "t_step_from_start_s",
+        "t_end_s", "setpoint_m", "total", "a", "b", "warnings"}, ...]}``, each of
         total/a/b with ``settling_time_s``, ``rise_time_s``, ``overshoot_pct``,
-        ``peak_m``, ``final_m``, ``steady_state_error_m`` (None = null when undefined or
-        not settled).  A truncated run adds ``"truncated": true``."""
-        out: dict[str, Any] = {'steps': [step.to_dict() for step in self.steps]}
+        ``peak_m``, ``final_m``, ``steady_state_error_m`` (None = null when undefined,
+        not settled, or unknown for a gap: the step's ``warnings`` say which).
+        ``losses`` is null when unknown.  A truncated run adds ``"truncated": true``."""
+        out: dict[str, Any] = {
+            'start_s': self.origin_s,
+            'losses': None if self.losses is None else
+            {t: {'received': v.received, 'lost': v.lost, 'method': v.method}
+             for t, v in sorted(self.losses.items())},
+            'notes': list(self.notes),
+            'steps': [step.to_dict() for step in self.steps]}
         if self.truncated:
             out['truncated'] = True
         return out
@@ -102,14 +141,25 @@ def analyse_run(run: Run, band: float = DEFAULT_BAND) -> RunAnalysis:
     if not (0.0 < band < 1.0):
         raise ValueError(f'band must be in (0, 1), got {band!r}')
     changes = run.setpoint_changes(MIN_STEP_M)
+    period_a, gaps_a = find_gaps(run.a.t_s)
+    period_b, gaps_b = find_gaps(run.b.t_s)
     t_total, x_total = run.total_position_m()
+    if gaps_b:
+        # X at A's samples inside a gap of B would be B interpolated: not data.
+        inside = np.zeros(len(t_total), dtype=bool)
+        for g0, g1 in gaps_b:
+            inside |= (t_total > g0) & (t_total < g1)
+        t_total, x_total = t_total[~inside], x_total[~inside]
+    gaps = {'total': sorted(gaps_a + gaps_b), 'a': gaps_a, 'b': gaps_b}
     responses = {'total': (t_total, x_total), 'a': (run.a.t_s, run.a.position_m),
                  'b': (run.b.t_s, run.b.position_m)}
     first_sample = min((float(t[0]) for t, _ in responses.values() if len(t)), default=0.0)
     last_sample = max((float(t[-1]) for t, _ in responses.values() if len(t)), default=0.0)
+    origin = first_sample if first_sample > EPOCH_LIKE_S else 0.0
+    run_warnings = loss_warnings(run.losses)
     steps = []
-    for k, (t_step, setpoint) in enumerate(zip(changes.t_s, changes.position_m)):
-        t_step = max(float(t_step), first_sample)
+    for k, (t_change, setpoint) in enumerate(zip(changes.t_s, changes.position_m)):
+        t_step = max(float(t_change), first_sample)
         t_end = float(changes.t_s[k + 1]) if k + 1 < len(changes.t_s) else last_sample
         # The step's samples: from its instant up to the next step (excluded), or all
         # that remain for the last one; axis setpoints in force at that end.
@@ -117,18 +167,43 @@ def analyse_run(run: Run, band: float = DEFAULT_BAND) -> RunAnalysis:
         lookup = np.inf if last_step else t_end
         setpoints = {'total': float(setpoint), 'a': _in_force(run.setpoint_a, lookup),
                      'b': _in_force(run.setpoint_b, lookup)}
+        warnings: list[str] = []
+        if t_end <= t_step:
+            warnings.append(f'the step ends (t = {t_end - origin:.3f} s, the last state) '
+                            f'before it starts (t = {t_step - origin:.3f} s): no state after '
+                            'the setpoint change, nothing to analyse')
+        for axis, axis_gaps, period in (('A', gaps_a, period_a), ('B', gaps_b, period_b)):
+            line = gap_warning(axis, axis_gaps, period, t_step, t_end, origin) \
+                if period is not None else None
+            if line:
+                warnings.append(line)
+        warnings += run_warnings
+        sp_lines, suspect = setpoint_warnings(float(setpoint), float(t_change), lookup,
+                                              run.setpoint_a, run.setpoint_b,
+                                              setpoints['a'], setpoints['b'], origin)
+        warnings += sp_lines
         figures = {}
         for name, (t, y) in responses.items():
-            if len(t) == 0:
-                figures[name] = step_figures(t, y, t_step_s=t_step, y_init_m=0.0)
+            if len(t) == 0 or t_end <= t_step:
+                figures[name] = NO_SAMPLES
                 continue
             window = slice(int(np.searchsorted(t, t_step, side='left')),
                            int(np.searchsorted(t, t_end, side='right' if last_step else 'left')))
             figures[name] = step_figures(
                 t[window], y[window], t_step_s=t_step,
                 y_init_m=_position_before(t, y, t_step), setpoint_m=setpoints[name],
-                band=band, hold_fraction=DEFAULT_HOLD_FRACTION)
+                band=band, hold_fraction=DEFAULT_HOLD_FRACTION, gaps_s=gaps[name],
+                t_end_s=t_end)
+            if name in suspect and figures[name].steady_state_error_m is not None:
+                figures[name] = replace(figures[name], steady_state_error_m=None, unknown=(
+                    *figures[name].unknown,
+                    'steady-state error: its setpoint is not known to be this step\'s'))
+        label = {'total': 'X', 'a': 'A', 'b': 'B'}
+        for name, figure in figures.items():
+            warnings += [f'{label[name]} {reason}' for reason in figure.unknown]
         steps.append(StepAnalysis(t_step_s=t_step, t_end_s=t_end, setpoint_m=float(setpoint),
                                   total=figures['total'], a=figures['a'], b=figures['b'],
-                                  setpoint_a_m=setpoints['a'], setpoint_b_m=setpoints['b']))
-    return RunAnalysis(tuple(steps), band=band, truncated=run.truncated, source=run.source)
+                                  setpoint_a_m=setpoints['a'], setpoint_b_m=setpoints['b'],
+                                  warnings=tuple(warnings), origin_s=first_sample))
+    return RunAnalysis(tuple(steps), band=band, truncated=run.truncated, source=run.source,
+                       notes=run.notes, losses=run.losses, origin_s=first_sample)

@@ -24,11 +24,21 @@ only when it stays in the band over at least the last ``hold_fraction`` (default
 duration.  Otherwise the last sample is no steady state, and every figure relative to
 it (settling time, rise time, overshoot, steady-state error) is None; the peak and
 the position at the end of the step are still given, they are measured facts.
+
+Gaps (intervals without samples, e.g. states lost by a recorder): no figure is taken
+across one as if it were data.  A figure that needs the response inside a gap is
+None and :attr:`StepFigures.unknown` says which and why: the peak and overshoot with
+any gap in the step (the extreme may lie in it), the rise time with a gap before its
+90 % sample, the settling time (and so the steady-state error) with a gap after the
+last sample outside the band (the response may have left the band in it, or settled
+anywhere inside it), the final value with a gap at the end of the step.  ``settled``
+is then None (unknown).
 """
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
@@ -49,7 +59,10 @@ class StepFigures:
         when settled).
     :param steady_state_error_m: ``final_m - setpoint`` [m]; None without a setpoint
         or when not settled.
-    :param settled: the response stayed in the band long enough (see module docs).
+    :param settled: the response stayed in the band long enough (see module docs);
+        None when a gap in the data leaves it unknown.
+    :param unknown: figures left unknown by gaps in the data, each as
+        ``"<figure>: <why>"``.
     """
 
     settling_time_s: float | None
@@ -58,13 +71,14 @@ class StepFigures:
     peak_m: float | None
     final_m: float | None
     steady_state_error_m: float | None
-    settled: bool
+    settled: bool | None
+    unknown: tuple[str, ...] = field(default=())
 
     def to_dict(self) -> dict[str, float | None]:
         """The six figures as plain floats / None (``settled`` is implied by
-        ``settling_time_s`` not being None)."""
+        ``settling_time_s`` not being None; ``unknown`` goes to the step's warnings)."""
         out = asdict(self)
-        del out['settled']
+        del out['settled'], out['unknown']
         return out
 
 
@@ -78,9 +92,54 @@ def _check_fraction(name: str, value: float, low_open: bool) -> None:
         raise ValueError(f'{name} must be in {interval}, got {value!r}')
 
 
+def _overlaps(gaps: Sequence[tuple[float, float]], t0: float, t1: float) -> tuple[float, float] | None:
+    """The first gap (open interval) that overlaps (t0, t1), or None."""
+    for g0, g1 in gaps:
+        if g0 < t1 and g1 > t0:
+            return g0, g1
+    return None
+
+
+def _gap_text(gap: tuple[float, float]) -> str:
+    return f'no samples for {(gap[1] - gap[0]) * 1e3:.0f} ms after t = {gap[0]:.3f} s'
+
+
+def _without_gaps(figures: StepFigures, t: np.ndarray, t_step_s: float,
+                  first_settled: int | None, high: int | None,
+                  gaps: Sequence[tuple[float, float]], t_end_s: float) -> StepFigures:
+    """``figures`` with every figure that needs data inside a gap set to None."""
+    unknown = []
+    changes: dict[str, object] = {}
+    gap = _overlaps(gaps, t_step_s, t_end_s)
+    if gap is None:
+        return figures
+    if figures.peak_m is not None:
+        unknown.append(f'peak and overshoot: {_gap_text(gap)} (the extreme may lie there)')
+        changes.update(peak_m=None, overshoot_pct=None)
+    end_gap = _overlaps(gaps, float(t[-1]), t_end_s) if t_end_s > t[-1] else None
+    if end_gap is not None and figures.final_m is not None:
+        unknown.append(f'final value: {_gap_text(end_gap)}, at the end of the step')
+        changes.update(final_m=None, steady_state_error_m=None, settling_time_s=None,
+                       rise_time_s=None, settled=None)
+    if figures.settled and 'settled' not in changes:
+        last_outside = float(t[first_settled - 1]) if first_settled else t_step_s
+        settle_gap = _overlaps(gaps, last_outside, t_end_s)
+        if settle_gap is not None:
+            unknown.append(f'settling time: {_gap_text(settle_gap)}, after the last sample '
+                           'outside the band')
+            changes.update(settling_time_s=None, steady_state_error_m=None, settled=None)
+        rise_gap = _overlaps(gaps, t_step_s, float(t[high])) if high is not None else None
+        if rise_gap is not None:
+            unknown.append(f'rise time: {_gap_text(rise_gap)}, before the 90 % sample')
+            changes['rise_time_s'] = None
+    return replace(figures, unknown=figures.unknown + tuple(unknown), **changes)
+
+
 def step_figures(t_s: np.ndarray, y_m: np.ndarray, *, t_step_s: float, y_init_m: float,
                  setpoint_m: float | None = None, band: float = DEFAULT_BAND,
-                 hold_fraction: float = DEFAULT_HOLD_FRACTION) -> StepFigures:
+                 hold_fraction: float = DEFAULT_HOLD_FRACTION,
+                 gaps_s: Sequence[tuple[float, float]] = (),
+                 t_end_s: float | None = None) -> StepFigures:
     """Step-response figures of the samples of one step.
 
     :param t_s: sample times [s], increasing; samples before ``t_step_s`` are ignored,
@@ -92,6 +151,10 @@ def step_figures(t_s: np.ndarray, y_m: np.ndarray, *, t_step_s: float, y_init_m:
     :param band: settling band as a fraction of ``|yfinal - yinit|``, in (0, 1).
     :param hold_fraction: least fraction of the step's duration the response must
         end inside the band to count as settled, in [0, 1).
+    :param gaps_s: intervals (start, end) [s] without samples: figures that need data
+        inside one are None (see the module docs).
+    :param t_end_s: the end of the step [s] (default: the last sample), for a gap at
+        its end.
     :raises ValueError: for a band or hold fraction out of range, or arrays of unequal
         length.
     """
@@ -105,12 +168,19 @@ def step_figures(t_s: np.ndarray, y_m: np.ndarray, *, t_step_s: float, y_init_m:
     t, y = t[inside_step], y[inside_step]
     if len(t) == 0:
         return NO_SAMPLES
+    end = float(t[-1]) if t_end_s is None else max(float(t_end_s), float(t[-1]))
+
+    def checked(figures: StepFigures, first_settled: int | None = None,
+                high: int | None = None) -> StepFigures:
+        return _without_gaps(figures, t, t_step_s, first_settled, high, gaps_s, end) \
+            if gaps_s else figures
+
     y_final = float(y[-1])
     size = y_final - y_init_m
     if size == 0.0 or not math.isfinite(size):
         # No step to speak of: nothing is relative to it; report what was measured.
         peak = float(y[int(np.argmax(np.abs(y - y_init_m)))])
-        return StepFigures(None, None, None, peak, y_final, None, settled=False)
+        return checked(StepFigures(None, None, None, peak, y_final, None, settled=False))
     y_norm = (y - y_init_m) / size
     peak_m = float(y[int(np.argmax(y_norm))])
 
@@ -119,15 +189,15 @@ def step_figures(t_s: np.ndarray, y_m: np.ndarray, *, t_step_s: float, y_init_m:
     duration = float(t[-1] - t_step_s)
     held = float(t[-1] - t[first_settled])
     if duration <= 0.0 or held < hold_fraction * duration:
-        return StepFigures(None, None, None, peak_m, y_final, None, settled=False)
+        return checked(StepFigures(None, None, None, peak_m, y_final, None, settled=False))
 
     low = int(np.argmax(y_norm >= RISE_LIMITS[0]))     # exists: y_norm[-1] == 1
     high = int(np.argmax(y_norm >= RISE_LIMITS[1]))
-    return StepFigures(
+    return checked(StepFigures(
         settling_time_s=float(t[first_settled] - t_step_s),
         rise_time_s=float(t[high] - t[low]),
         overshoot_pct=float(100.0 * max(0.0, float(np.max(y_norm)) - 1.0)),
         peak_m=peak_m,
         final_m=y_final,
         steady_state_error_m=None if setpoint_m is None else y_final - float(setpoint_m),
-        settled=True)
+        settled=True), first_settled, high)

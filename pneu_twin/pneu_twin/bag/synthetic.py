@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import cdr
+from .recording_info import TopicLoss
 from .schemas import OfferedQos
 from .topics import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC, STATE_A_TOPIC,
                      STATE_B_TOPIC)
@@ -98,7 +99,9 @@ def write_synthetic_run(path: str | os.PathLike[str], *, duration_s: float,
                 writer.write(STATE_B_TOPIC, encoded[STATE_B_TOPIC][i], stamp)
         while pending:
             _write_setpoints(writer, pending.pop(0))
-        counts = writer.close()
+        # Written whole: a lossless recording says so, as the recorder would.
+        counts = writer.close({topic: TopicLoss(n, 0, 'synthetic: every message written')
+                               for topic, n in writer.counts.items()})
     return SyntheticRun(tuple(steps), tau_s, counts)
 
 
