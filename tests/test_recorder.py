@@ -311,3 +311,150 @@ def test_sigkill_leaves_a_file_readable_up_to_its_last_chunk(tmp_path, publisher
         counted = times[times >= 0]
         assert 1500 <= len(counted) <= 1800, topic     # all that was flushed before the kill
         np.testing.assert_array_equal(counted, np.arange(len(counted)) * 1_000_000)  # a prefix
+
+
+# --- losses counted, setpoints of every QoS, a disk that fills up ---------------------------
+
+def recording_losses(path: Path) -> dict:
+    """The recorder's own record, read with the mcap library (not our reader)."""
+    import json
+    with open(path, 'rb') as stream:
+        records = [m for m in make_reader(stream).iter_metadata()
+                   if m.name == 'pneu_twin.recording']
+    assert len(records) == 1, 'one pneu_twin.recording metadata record'
+    return json.loads(records[0].metadata['topics'])
+
+
+def test_losses_are_counted_exactly_and_stored_in_the_bag(tmp_path):
+    """A recorder stopped (SIGSTOP) while a shallow reliable writer goes on loses samples;
+    the count it stores must equal the holes in the stamps of what it wrote."""
+    bag = tmp_path / 'lossy.mcap'
+    shallow = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
+    rclpy.init()
+    node = Node('recorder_loss_publisher')
+    try:
+        pub = node.create_publisher(CylinderState, '/pneu/a/state', shallow)
+        recorder = pneu_record(bag, '--topics', '/pneu/a/state')
+        try:
+            deadline = time.monotonic() + 20
+            while pub.get_subscription_count() == 0:
+                assert time.monotonic() < deadline
+                time.sleep(0.05)
+            message = CylinderState()
+            sent = 0
+
+            def send(count: int, pause_s: float) -> None:
+                nonlocal sent
+                for _ in range(count):
+                    message.header.stamp.sec, message.header.stamp.nanosec = divmod(
+                        sent * 1_000_000, 1_000_000_000)
+                    pub.publish(message)
+                    sent += 1
+                    time.sleep(pause_s)
+            send(300, 0.001)                           # matched and flowing
+            wait_for(bag, {'/pneu/a/state': 1}, origin_ns=0)
+            recorder.send_signal(signal.SIGSTOP)       # a recorder starved of CPU
+            # More than the socket buffers hold, and the writer keeps only 5.
+            send(30_000, 0.0)
+            recorder.send_signal(signal.SIGCONT)
+            send(300, 0.001)
+            time.sleep(1.0)
+        finally:
+            recorder.send_signal(signal.SIGCONT)
+            code, out, err = stop(recorder, signal.SIGINT)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    assert code == 0, err
+    data = read_topics(bag).topics['/pneu/a/state']
+    k = np.unique(stamps('/pneu/a/state', data)) // 1_000_000
+    holes = int(k[-1] - k[0] + 1 - len(k))            # independent: from the stamps
+    losses = recording_losses(bag)['/pneu/a/state']
+    assert holes > 100, 'the stop must have lost samples, or the test proves nothing'
+    assert losses['lost'] == holes and losses['received'] == len(data)
+    assert losses['method'] == 'publication sequence numbers'
+    assert f'{holes} lost' in out and f'{holes} missing by header stamps' in out
+    # ... and our reader hands them to the analysis.
+    assert read_topics(bag).losses['/pneu/a/state'].lost == holes
+
+
+SETPOINT_PROFILES = {
+    'latched': QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL),
+    'ros default': QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.VOLATILE),
+    'sensor data': QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT,
+                              durability=DurabilityPolicy.VOLATILE),
+}
+
+
+def test_setpoints_of_every_conventional_qos_are_recorded_once(tmp_path):
+    bag = tmp_path / 'setpoints.mcap'
+    rclpy.init()
+    node = Node('recorder_qos_publisher')
+    try:
+        pubs = {name: node.create_publisher(Setpoint, '/pneu/setpoint', qos)
+                for name, qos in SETPOINT_PROFILES.items()}
+        recorder = pneu_record(bag, '--topics', '/pneu/setpoint')
+        try:
+            deadline = time.monotonic() + 20
+            while any(p.get_subscription_count() == 0 for p in pubs.values()):
+                assert time.monotonic() < deadline, 'a profile never matched the recorder'
+                time.sleep(0.05)
+            time.sleep(1.0)      # the recorder's readers see the writers a little later
+            for k, (name, pub) in enumerate(pubs.items()):
+                message = Setpoint()
+                message.position = 0.01 * (k + 1)
+                pub.publish(message)
+            want = {0.01, 0.02, 0.03}
+            deadline = time.monotonic() + 20
+            while True:
+                contents = {} if not bag.exists() else live_counts(bag)
+                if contents.get('/pneu/setpoint', 0) >= 3 or time.monotonic() > deadline:
+                    break
+                time.sleep(0.25)
+        finally:
+            code, out, err = stop(recorder, signal.SIGINT)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    assert code == 0, err
+    assert 'incompatible' not in err.lower()
+    positions = read_topics(bag).topics['/pneu/setpoint'].columns['position'].tolist()
+    assert sorted(positions) == sorted(want)          # each once: duplicates dropped
+
+
+def test_a_full_disk_stops_the_recording_with_one_line_and_a_readable_bag(tmp_path, publishers):
+    """The file-size limit (RLIMIT_FSIZE: EFBIG, the same path as ENOSPC through the
+    writer) reached during a recording: exit 1, one line, the bag readable up to its
+    last complete chunk."""
+    import resource
+    bag = tmp_path / 'full.mcap'
+    limit = 256 * 1024
+
+    def small_disk() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)    # get EFBIG, not a killing signal
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    process = subprocess.Popen([sys.executable, '-m', 'pneu_twin.recorder_node', '--ros-args',
+                                '-p', f'output:={bag}', '-p', 'flush_period_s:=0.1'],
+                               env=os.environ.copy(), stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, preexec_fn=small_disk)
+    try:
+        publishers.wait_matched()
+        deadline = time.monotonic() + 60
+        while process.poll() is None and time.monotonic() < deadline:
+            publishers.stream(200)
+    finally:
+        if process.poll() is None:
+            process.kill()
+        out, err = process.communicate(timeout=30)
+    assert process.returncode == 1, (out, err)
+    errors = [line for line in err.splitlines() if 'error' in line.lower()]
+    assert len(errors) == 1 and 'File too large' in errors[0] and 'Traceback' not in err
+    assert bag.stat().st_size <= limit
+    contents = read_topics(bag)
+    assert contents.truncated and contents.losses is None
+    state = contents.topics['/pneu/a/state']
+    counted = stamps('/pneu/a/state', state)
+    assert len(counted) > 100
+    np.testing.assert_array_equal(np.diff(counted), 1_000_000)    # a whole prefix

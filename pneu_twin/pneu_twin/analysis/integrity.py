@@ -72,22 +72,27 @@ def gap_warning(axis: str, gaps: list[tuple[float, float]], period_s: float,
             f'({round((longest[1] - longest[0]) / period_s) - 1} samples missing)')
 
 
-def loss_warnings(losses: Mapping[str, Any] | None) -> list[str]:
-    """Warnings from the recorder's counts: topics with losses, or losses unknown."""
+def loss_warnings(losses: Mapping[str, Any] | None) -> tuple[list[str], list[str]]:
+    """The recorder's counts as (notes for the run, warnings for every step).
+
+    Unknown losses are a note (said once: a ``ros2 bag record`` bag always has them);
+    messages known lost are a warning on every step (the record does not say when).
+    """
     if losses is None:
-        return ['losses unknown: the bag has no pneu_twin.recording record (not written '
-                'by pneu record, or the recording did not close)']
-    out = []
+        return (['losses unknown: the bag has no pneu_twin.recording record (not written '
+                 'by pneu record, or the recording did not close)'], [])
+    notes, warnings = [], []
     for topic in (*STATE_TOPICS, *SETPOINT_TOPICS):
         loss = losses.get(topic)
         if loss is None:
             continue
         if loss.lost is None:
-            out.append(f'{topic}: losses unknown ({loss.method.removeprefix("unknown: ")})')
+            notes.append(f'{topic}: losses unknown ({loss.method.removeprefix("unknown: ")})')
         elif loss.lost:
-            out.append(f'{topic}: the recorder lost {loss.lost} of '
-                       f'{loss.lost + loss.received} messages ({loss.method})')
-    return out
+            warnings.append(f'{topic}: the recorder lost {loss.lost} of '
+                            f'{loss.lost + loss.received} messages during the run '
+                            f'({loss.method})')
+    return notes, warnings
 
 
 def setpoint_warnings(setpoint_m: float, t_change_s: float, t_end_s: float,

@@ -156,7 +156,7 @@ def analyse_run(run: Run, band: float = DEFAULT_BAND) -> RunAnalysis:
     first_sample = min((float(t[0]) for t, _ in responses.values() if len(t)), default=0.0)
     last_sample = max((float(t[-1]) for t, _ in responses.values() if len(t)), default=0.0)
     origin = first_sample if first_sample > EPOCH_LIKE_S else 0.0
-    run_warnings = loss_warnings(run.losses)
+    loss_notes, run_warnings = loss_warnings(run.losses)
     steps = []
     for k, (t_change, setpoint) in enumerate(zip(changes.t_s, changes.position_m)):
         t_step = max(float(t_change), first_sample)
@@ -206,4 +206,5 @@ def analyse_run(run: Run, band: float = DEFAULT_BAND) -> RunAnalysis:
                                   setpoint_a_m=setpoints['a'], setpoint_b_m=setpoints['b'],
                                   warnings=tuple(warnings), origin_s=first_sample))
     return RunAnalysis(tuple(steps), band=band, truncated=run.truncated, source=run.source,
-                       notes=run.notes, losses=run.losses, origin_s=first_sample)
+                       notes=(*run.notes, *loss_notes), losses=run.losses,
+                       origin_s=first_sample)
