@@ -458,3 +458,37 @@ def test_a_full_disk_stops_the_recording_with_one_line_and_a_readable_bag(tmp_pa
     counted = stamps('/pneu/a/state', state)
     assert len(counted) > 100
     np.testing.assert_array_equal(np.diff(counted), 1_000_000)    # a whole prefix
+
+
+@pytest.fixture
+def small_mounts(tmp_path):
+    """A read-only and a 2 MB tmpfs (root only: skipped where mount is refused)."""
+    mounts = {'read-only': (tmp_path / 'ro', 'size=1m,ro'), 'full': (tmp_path / 'full', 'size=2m')}
+    done = []
+    try:
+        for folder, options in mounts.values():
+            folder.mkdir()
+            result = subprocess.run(['mount', '-t', 'tmpfs', '-o', options, 'tmpfs', str(folder)],
+                                    capture_output=True, text=True)
+            if result.returncode != 0:
+                pytest.skip(f'cannot mount a tmpfs here: {result.stderr.strip()}')
+            done.append(folder)
+        yield {name: folder for name, (folder, _) in mounts.items()}
+    finally:
+        for folder in done:
+            subprocess.run(['umount', str(folder)], capture_output=True)
+
+
+@pytest.mark.parametrize('command', [['record', '-o'], ['launch', '--sim-time', '--setpoint',
+                                                        '0.1', '--duration', '1', '--record']])
+def test_a_bag_on_a_read_only_or_full_file_system_is_refused_before_anything_starts(
+        small_mounts, command):
+    for case, words in (('read-only', 'read-only file system'), ('full', 'MB free')):
+        bag = small_mounts[case] / 'run.mcap'
+        done = subprocess.run([sys.executable, '-m', 'pneu_twin.cli', *command, str(bag)],
+                              capture_output=True, text=True, timeout=60, env=os.environ.copy())
+        assert done.returncode == 2, (case, done.stdout, done.stderr)
+        lines = done.stderr.strip().splitlines()
+        assert len(lines) == 1 and words in lines[0], (case, done.stderr)
+        assert done.stdout == ''                         # no node was started
+        assert not bag.exists()
