@@ -199,7 +199,7 @@ def load(seconds: float = 60.0) -> None:
             print(f'load: {seconds:g} s real time, two busy loops, {sent + 1} setpoints sent')
             for topic in ('/pneu/a/state', '/pneu/b/state', '/pneu/a/valve', '/pneu/b/valve',
                           '/pneu/setpoint'):
-                loss = (contents.losses or {}).get(topic)
+                loss = (getattr(contents, 'losses', None) or {}).get(topic)
                 print(f'  {topic:<18}{counts.get(topic, 0):>8} in the bag'
                       + ('' if loss is None else f', lost {loss.lost} ({loss.method})'))
             plant = [line for line in log if 'steps' in line and 'plant' in line]
@@ -222,9 +222,16 @@ def main() -> None:
         else:
             counter()
         return
-    throughput(args.seconds)
-    if args.load:
-        load()
+    from pneu_twin.domain import claim_domain
+    lease = claim_domain()            # a domain of our own, exported to every child
+    os.environ.update(lease.env())
+    try:
+        if args.seconds > 0:
+            throughput(args.seconds)
+        if args.load:
+            load()
+    finally:
+        lease.release()
 
 
 if __name__ == '__main__':
