@@ -172,6 +172,7 @@ def throughput(seconds: float) -> None:
 def load(seconds: float = 60.0) -> None:
     """A real-time run with two busy loops beside it: what reaches the bag."""
     busy = [subprocess.Popen([sys.executable, '-c', 'while 1: pass']) for _ in range(2)]
+    launch = None
     try:
         with tempfile.TemporaryDirectory() as folder:
             bag = Path(folder) / 'load.mcap'
@@ -180,31 +181,45 @@ def load(seconds: float = 60.0) -> None:
                                        '--record', str(bag)], stdout=subprocess.PIPE,
                                       stderr=subprocess.STDOUT, text=True,
                                       env=os.environ.copy())
-            sent = 0
+            sent = failed = 0
             start = time.monotonic()
-            log = []
             for k in range(1, 10):
                 while time.monotonic() - start < 6.0 * k:
                     time.sleep(0.2)
+                if time.monotonic() - start > seconds - 3.0:
+                    break                          # a slow call ate the schedule
                 position = 0.05 + 0.02 * (k % 3)
-                subprocess.run([sys.executable, '-m', 'pneu_twin.cli', 'setpoint',
-                                f'{position}'], capture_output=True, timeout=30,
-                               env=os.environ.copy())
+                try:
+                    done = subprocess.run([sys.executable, '-m', 'pneu_twin.cli', 'setpoint',
+                                           f'{position}'], capture_output=True, timeout=20,
+                                          env=os.environ.copy())
+                    failed += done.returncode != 0
+                except subprocess.TimeoutExpired:
+                    failed += 1
                 sent += 1
             out, _ = launch.communicate(timeout=seconds + 120)
             log = out.splitlines()
             from pneu_twin.bag import read_topics
             contents = read_topics(bag)
             counts = {t: len(d) for t, d in contents.topics.items()}
-            print(f'load: {seconds:g} s real time, two busy loops, {sent + 1} setpoints sent')
+            print(f'load: {seconds:g} s real time, two busy loops, {sent + 1} setpoints sent '
+                  f'(launch + {sent} pneu setpoint calls, {failed} of them exited non-zero '
+                  'or timed out)')
+            losses = getattr(contents, 'losses', None) or {}
             for topic in ('/pneu/a/state', '/pneu/b/state', '/pneu/a/valve', '/pneu/b/valve',
-                          '/pneu/setpoint'):
-                loss = (getattr(contents, 'losses', None) or {}).get(topic)
+                          '/pneu/setpoint', '/pneu/a/setpoint'):
+                loss = losses.get(topic)
                 print(f'  {topic:<18}{counts.get(topic, 0):>8} in the bag'
                       + ('' if loss is None else f', lost {loss.lost} ({loss.method})'))
-            plant = [line for line in log if 'steps' in line and 'plant' in line]
+            plant = [line for line in log if 'summary' in line and 'plant' in line]
             print('  plant: ' + (plant[-1].strip() if plant else '(no summary line)'))
+            recorder = [line for line in log if line.startswith('[recorder]') and
+                        ('lost' in line or 'missing' in line)]
+            print('\n'.join(f'  {line.strip()}' for line in recorder))
     finally:
+        if launch is not None and launch.poll() is None:
+            launch.send_signal(signal.SIGINT)
+            launch.wait(timeout=60)
         for process in busy:
             process.kill()
             process.wait()

@@ -65,7 +65,9 @@ def plot_run(run: Run, analysis: RunAnalysis, path: str | Path, dpi: int = 120) 
             continue
         if not total.settled:
             # The band is around a steady state; without one there is none to draw.
-            positions.annotate('X not settled', (step.t_end_s - origin, total.final_m * mm),
+            # (None: a gap in the data leaves it unknown; the step's warnings say why.)
+            label = 'X not settled' if total.settled is False else 'X settling unknown (gap)'
+            positions.annotate(label, (step.t_end_s - origin, total.final_m * mm),
                                textcoords='offset points', xytext=(-70, 8), fontsize=8,
                                color='firebrick')
             continue
