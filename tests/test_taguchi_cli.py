@@ -161,7 +161,7 @@ def test_bad_table_is_one_line_error_and_exit_2(tmp_path, lines, fragments):
 @pytest.mark.parametrize('args, fragment', [
     (['missing.csv'], 'cannot read missing.csv: No such file or directory'),
     ([], 'give either TABLE.csv or --paper-example'),
-    (['--paper-example', '--report', 'no/such/dir/study.md'], 'cannot write the report'),
+    (['--paper-example', '--report', 'no/such/dir/study.md'], '--report: folder no/such/dir does not exist'),
 ])
 def test_unusable_arguments_are_one_line_errors(tmp_path, args, fragment):
     result = run_pneu('taguchi', *args, cwd=tmp_path)
