@@ -1,4 +1,7 @@
-"""The integrator: convergence, agreement with solve_ivp, flow function, options, validation."""
+"""The integrator: convergence, order, flow function, options, validation.
+
+Agreement with the event-driven reference is in test_model_stick_slip.py.
+"""
 from __future__ import annotations
 
 import math
@@ -11,64 +14,44 @@ from model_helpers import paper, with_options, with_valves
 from pneu_twin.model import kernel
 from pneu_twin.model.closed_loop import StepScenario, simulate
 from pneu_twin.model.params import ParameterError, load_params, params_from_dict
-from pneu_twin.model.plant import DEFAULT_SUBSTEP_S, Plant
-from pneu_twin.model.reference import simulate_reference
+from pneu_twin.model.plant import DEFAULT_REST_SUBSTEP_S, DEFAULT_SUBSTEP_S, Plant
 
 STEP = StepScenario(setpoint_m=0.1, duration_s=5.0)
 
 
 def test_halving_the_substep_moves_the_100mm_response_by_under_0_01_mm():
-    coarse = simulate(paper(), STEP, substep_s=DEFAULT_SUBSTEP_S)
-    fine = simulate(paper(), STEP, substep_s=DEFAULT_SUBSTEP_S / 2)
+    # both substeps: the one while anything moves and the one while both pistons rest
+    coarse = simulate(paper(), STEP)
+    fine = simulate(paper(), STEP, substep_s=DEFAULT_SUBSTEP_S / 2,
+                    rest_substep_s=DEFAULT_REST_SUBSTEP_S / 2)
     for column in (kernel.X, kernel.STATE_AXIS + kernel.X):
         assert np.abs(coarse.states[:, column] - fine.states[:, column]).max() < 1e-5
     assert np.abs(coarse.total_m - fine.total_m).max() < 1e-5
 
 
-def test_stepper_agrees_with_solve_ivp_lsoda_over_the_whole_response():
-    ours = simulate(paper(), STEP)
-    ref = simulate_reference(paper(), STEP, method='LSODA', rtol=1e-9)
-    assert np.abs(ours.total_m - ref.total_m).max() < 1e-4
-    for column in (kernel.X, kernel.STATE_AXIS + kernel.X):
-        assert np.abs(ours.states[:, column] - ref.states[:, column]).max() < 1e-4
+def test_the_long_substeps_at_rest_change_nothing_that_matters():
+    # periods with both pistons at rest in one 1 ms substep, or in 10 like the others
+    fast = simulate(paper(), STEP)
+    uniform = simulate(paper(), STEP, rest_substep_s=DEFAULT_SUBSTEP_S)
+    assert np.abs(fast.total_m - uniform.total_m).max() < 1e-6
 
 
-def test_stepper_agrees_with_solve_ivp_for_the_coupled_dynamics_in_open_loop():
-    # Newton on both bodies, B's body riding on A's rod, B starting on its stop
-    from scipy.integrate import solve_ivp
-    from pneu_twin.model.packing import initial_state, pack
-    params = with_options(paper(), dynamics='coupled')
-    vec, y0, u = pack(params), initial_state(params), np.array([6.0, 5.0])
-    out = np.empty(kernel.N_STATE)
+def test_second_order_where_the_motion_is_smooth():
+    # open loop, A sliding one way the whole time (no stick, no stop): errors against a
+    # much finer run shrink about 4x per halving of the substep
+    params = with_options(paper(), rod_atmospheric_force=True)
 
-    def rhs(_t, y):
-        kernel.rates(y, vec, u, out)
-        return out.copy()
+    def end_state(substep):
+        plant = Plant(params, substep_s=substep, rest_substep_s=substep)
+        for _ in range(150):
+            plant.step(5.8, 5.0)
+        return plant.state_vector
 
-    ref = solve_ivp(rhs, (0.0, 0.5), y0, method='LSODA', rtol=1e-10, atol=1e-10,
-                    t_eval=np.linspace(0.0, 0.5, 11))
-    plant = Plant(params)
-    ours = [plant.state_vector]
-    for _ in range(10):
-        for _ in range(50):
-            plant.step(6.0, 5.0)
-        ours.append(plant.state_vector)
-    ours = np.array(ours)
-    assert ref.y[0, -1] > 0.1   # A really travelled
-    for column in (kernel.X, kernel.STATE_AXIS + kernel.X):
-        # a few micrometres: how the two treat B's start on its stop
-        assert np.abs(ours[:, column] - ref.y[column]).max() < 2e-5
-
-
-@pytest.mark.xfail(strict=True, reason="known: in closed loop dynamics='coupled' is "
-                   'hypersensitive (stick-slip of the light B body): micrometre differences '
-                   'grow to ~5 mm between integrators and between substeps; see README')
-def test_stepper_agrees_with_solve_ivp_for_the_coupled_dynamics():
-    params = with_options(paper(), dynamics='coupled')
-    scenario = StepScenario(setpoint_m=0.1, duration_s=1.5)
-    ours = simulate(params, scenario)
-    ref = simulate_reference(params, scenario, method='LSODA', rtol=1e-9)
-    assert np.abs(ours.total_m - ref.total_m).max() < 1e-4
+    reference = end_state(2.5e-6)
+    assert reference[kernel.V] > 0.02   # A really moves
+    errors = [abs(end_state(h)[kernel.X] - reference[kernel.X]) for h in (2e-4, 1e-4, 5e-5)]
+    assert errors[0] > errors[1] > errors[2] > 0.0
+    assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors
 
 
 def test_flow_function_is_iso_6358_and_the_laminar_branch_is_continuous():
@@ -147,6 +130,8 @@ BAD_FIELDS = [
     (('options', 'dynamics'), 'newton', r"options\.dynamics = 'newton' must be one of paper, coupled"),
     (('initial', 'position_a_m'), 0.5, r'initial\.position_a_m = 0\.5 .* \[0\.0, 0\.3\]'),
     (('cylinder_a', 'stroke_m'), '0.3', r"cylinder_a\.stroke_m = '0\.3' must be a finite number"),
+    (('cylinder_a', 'valve', 'dead_zone_v'), 5.0, r'cylinder_a\.valve\.dead_zone_v = 5\.0 .* \[0\.0, 5\.0\)'),
+    (('cylinder_b', 'valve', 'dead_zone_v'), -0.1, r'cylinder_b\.valve\.dead_zone_v = -0\.1 .* \[0\.0, 5\.0\)'),
 ]
 
 
@@ -166,6 +151,11 @@ def test_unknown_and_missing_keys_are_refused(tmp_path):
     data = paper().to_dict()
     data['cylinder_a']['bore_m'] = 0.05
     with pytest.raises(ParameterError, match=r'cylinder_a\.bore_m: unknown parameter'):
+        params_from_dict(data)
+    # the regularised friction is gone; an old parameter file says so
+    data = paper().to_dict()
+    data['cylinder_b']['friction']['regularisation_velocity_m_s'] = 1e-3
+    with pytest.raises(ParameterError, match=r'friction\.regularisation_velocity_m_s: unknown'):
         params_from_dict(data)
     bad = tmp_path / 'bad.yaml'
     bad.write_text('cylinder_a: {area_cap_m2: 1.0e-3}\n')

@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from model_helpers import paper, with_options, with_valves
+from model_helpers import paper, with_options
 from pneu_twin.model import kernel
 from pneu_twin.model.closed_loop import StepScenario, simulate, simulate_batch
 from pneu_twin.model.plant import CommandError, Plant
@@ -29,21 +29,6 @@ def test_at_rest_with_spools_centred_nothing_moves():
     after = plant.state_vector
     assert np.array_equal(after, before)
     assert np.all(plant.mass_in_kg == 0.0)
-
-
-def test_paper_options_creep_at_rest_is_bounded_by_the_regularised_friction():
-    # Without the rod's atmospheric force a vented cylinder A feels
-    # (A1 - A2) P_e = 190 N outward, below its 230 N static friction: a real piston
-    # holds, the regularised sign lets it creep at about v_reg * atanh(F / F_static).
-    params = paper()
-    cyl, fr = params.cylinder_a, params.cylinder_a.friction
-    force = (cyl.area_cap_m2 - cyl.area_rod_m2) * cyl.exhaust_pressure_pa
-    static = fr.coulomb_n + fr.breakaway_n
-    creep_bound = fr.regularisation_velocity_m_s * math.atanh(force / static)
-    plant = Plant(params)
-    reading = run_open_loop(plant, 5.0, 5.0, 1.0)
-    assert 0.0 < reading.a.position_m <= creep_bound * 1.0
-    assert reading.a.velocity_m_s <= creep_bound
 
 
 def test_choked_filling_of_a_blocked_chamber_matches_the_analytic_rate():
@@ -132,14 +117,17 @@ def test_pistons_never_leave_the_stroke_and_pressures_stay_physical():
     assert max(highs) < 6.0e5 * 1.05
 
 
-def test_paper_step_settles_with_a_near_90_and_b_near_10_mm():
+def test_paper_step_ends_at_rest_with_a_near_90_and_b_near_10_mm():
     result = simulate(paper(), StepScenario(setpoint_m=0.1, duration_s=5.0))
     x_a, x_b = result.states[-1, kernel.X], result.states[-1, kernel.STATE_AXIS + kernel.X]
-    # P control against static friction leaves a dead band of F_static / (valve gain):
-    # a few tenths of a millimetre here; 1.5 mm is generous but catches a wrong split
-    assert x_a == pytest.approx(0.090, abs=1.5e-3)
-    assert x_b == pytest.approx(0.010, abs=1.5e-3)
-    assert result.total_m[-1] == pytest.approx(0.100, abs=2e-3)
+    # P control against exact static friction: each axis stops where the valve, opened
+    # in proportion to the error (0.2 % per mm at 10 V/m), has not yet built the
+    # pressure difference that breaks it away again; a couple of millimetres here.
+    # 2.5 mm still catches a wrong split (50/50 would be 40 mm off).
+    assert result.states[-1, kernel.V] == 0.0 and result.states[-1, kernel.STATE_AXIS + kernel.V] == 0.0
+    assert x_a == pytest.approx(0.090, abs=2.5e-3)
+    assert x_b == pytest.approx(0.010, abs=2.5e-3)
+    assert result.total_m[-1] == pytest.approx(0.100, abs=5e-3)
 
 
 def test_batch_of_the_l9_trials_equals_each_single_run():

@@ -24,7 +24,8 @@ from . import kernel as k
 from .loop_kernel import run_closed_loop
 from .packing import initial_state, pack
 from .params import PlantParams
-from .plant import DEFAULT_PERIOD_S, DEFAULT_SUBSTEP_S, substeps_per_period
+from .plant import (DEFAULT_PERIOD_S, DEFAULT_REST_SUBSTEP_S, DEFAULT_SUBSTEP_S,
+                    substeps_per_period)
 
 
 @dataclass(frozen=True)
@@ -63,6 +64,7 @@ class SimulationResult:
         (the last row is what the controllers would command next).
     :param setpoints_m: setpoints of A and B [m] at each instant, shape (n+1, 2).
     :param mass_in_kg: mass delivered into chambers a1, a2, b1, b2 over the run [kg].
+    :param friction_work_j: work done against the friction of A and B over the run [J].
     """
 
     params: PlantParams
@@ -72,6 +74,7 @@ class SimulationResult:
     commands_v: np.ndarray
     setpoints_m: np.ndarray
     mass_in_kg: np.ndarray
+    friction_work_j: np.ndarray | None = None
 
     def axis(self, name: str) -> AxisSeries:
         o = 0 if name == 'a' else k.STATE_AXIS
@@ -105,19 +108,22 @@ def _splitter(params: PlantParams) -> SetpointSplitter:
 
 def simulate_batch(param_sets: Sequence[PlantParams], scenario: StepScenario = StepScenario(),
                    period_s: float = DEFAULT_PERIOD_S,
-                   substep_s: float = DEFAULT_SUBSTEP_S) -> list[SimulationResult]:
+                   substep_s: float = DEFAULT_SUBSTEP_S,
+                   rest_substep_s: float = DEFAULT_REST_SUBSTEP_S) -> list[SimulationResult]:
     """Closed-loop runs of many parameter sets in one call.
 
     :param param_sets: validated parameter sets (all must accept the scenario's setpoints).
     :param scenario: the setpoint step, the same for every set.
     :param period_s: control period [s].
-    :param substep_s: longest integrator substep [s].
+    :param substep_s: longest integrator substep [s] while anything moves.
+    :param rest_substep_s: longest substep [s] while both pistons rest.
     :raises ValueError: a setpoint outside a set's reachable range (names the set).
     """
     n_sets = len(param_sets)
     if n_sets == 0:
         return []
     n_sub = substeps_per_period(period_s, substep_s)
+    n_rest = substeps_per_period(period_s, rest_substep_s)
     n_steps = int(round(scenario.duration_s / period_s))
     # per-set setpoints of A and B before and after the step
     before = np.empty((n_sets, 2))
@@ -133,20 +139,23 @@ def simulate_batch(param_sets: Sequence[PlantParams], scenario: StepScenario = S
     packed = np.stack([pack(p) for p in param_sets])
     state = np.stack([initial_state(p) for p in param_sets])
     mass_in = np.zeros((n_sets, 4))
+    work = np.zeros((n_sets, 2))
     states = np.empty((n_steps + 1, n_sets, k.N_STATE))
     commands = np.empty((n_steps + 1, n_sets, 2))
     setpoints = np.empty((n_steps + 1, n_sets, 2))
     step_index = int(math.ceil(scenario.t_step_s / period_s - 1e-9))
     run_closed_loop(state, packed, gains, before, after, step_index, n_steps, period_s, n_sub,
-                    states, commands, setpoints, mass_in)
+                    n_rest, states, commands, setpoints, mass_in, work)
     t = np.arange(n_steps + 1) * period_s
     return [SimulationResult(param_sets[i], scenario, t, states[:, i].copy(),
-                             commands[:, i].copy(), setpoints[:, i].copy(), mass_in[i].copy())
+                             commands[:, i].copy(), setpoints[:, i].copy(), mass_in[i].copy(),
+                             work[i].copy())
             for i in range(n_sets)]
 
 
 def simulate(params: PlantParams, scenario: StepScenario = StepScenario(),
              period_s: float = DEFAULT_PERIOD_S,
-             substep_s: float = DEFAULT_SUBSTEP_S) -> SimulationResult:
+             substep_s: float = DEFAULT_SUBSTEP_S,
+             rest_substep_s: float = DEFAULT_REST_SUBSTEP_S) -> SimulationResult:
     """One closed-loop run (a batch of one, so single and batch runs are the same code)."""
-    return simulate_batch([params], scenario, period_s, substep_s)[0]
+    return simulate_batch([params], scenario, period_s, substep_s, rest_substep_s)[0]

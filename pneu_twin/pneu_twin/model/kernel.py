@@ -4,55 +4,38 @@ Why numba: the plant node advances the model by one 1 ms control period per
 message round, and the studies run hundreds of 5 s responses; an interpreted
 right-hand side costs tens of microseconds per evaluation, which would make the
 twin slower than the rig it stands for.  The same compiled functions serve the
-plant node, the offline closed loop, the batch studies and (through
-:func:`rates`) the ``solve_ivp`` reference, so they all integrate one model.
+plant node, the offline closed loop and the batch studies, so they all integrate
+one model; the event-driven reference (:mod:`.event_reference`) shares the valve,
+flow and pressure functions below but not the friction.
 
-Layout.  Parameters of one set are a flat float64 vector (indices below, built by
-:func:`pneu_twin.model.packing.pack`); the state of one set is
+Layout of the parameter and state vectors: :mod:`.layout` (re-exported here).
+Commands are coil voltages [V], 0-10 V, 5 V centred; they are validated before
+they reach this module.
 
-    [x_a, v_a, P_a1, P_a2, xr_a,  x_b, v_b, P_b1, P_b2, xr_b]
-
-positions [m] and velocities [m/s] of each piston relative to its own body,
-chamber pressures [Pa abs] (1 = cap side, 2 = rod side), spool openings xr in
-[-1, 1] (positive: cap side to supply).  Commands are coil voltages [V], 0-10 V,
-5 V centred; they are validated before they reach this module.
-
-Integrator (:func:`advance`): fixed substeps of a second-order IMEX scheme (see
-:func:`_substep`).  The spool follows its first-order lag exactly; mass flows and
+Integrator (:func:`advance`, :func:`period_step`): substeps of a second-order IMEX
+scheme (see :func:`_substep`), short ones while anything moves, long ones while
+both pistons rest.  The spool follows its first-order lag exactly; mass flows and
 pressure rates are explicit (Heun); the velocities are implicit in the friction,
-because the regularised sign makes static friction a damper of slope
-~F_static / v_reg, far too stiff for an explicit step; the end stops are inelastic:
-a piston that would leave its stroke stops at the end.
+which is set-valued at rest (exact static friction, :mod:`.stick_slip`); the end
+stops are inelastic: a piston that would leave its stroke stops at the end.
 """
 from __future__ import annotations
 
 import math
 
 import numba
-import numpy as np
 
-# --- parameter vector layout -----------------------------------------------------------
-# per-axis block (offset AXIS_A or AXIS_B)
-A1, A2, STROKE, L0, M_PISTON, P_SUPPLY, P_EXHAUST, C_SONIC, B_CRIT, R_LAMINAR, TAU_SPOOL, \
-    F_VISC, F_COUL, F_BREAK, V_STRIBECK, K_SEAL, V_REG = range(17)
-AXIS_SIZE = 17
-AXIS_A = 0
-AXIS_B = AXIS_SIZE
-# global block
-_G = 2 * AXIS_SIZE
-M_BODY_B, M_LOAD, KAPPA, R_GAS, T_GAS, RHO0, DYN_COUPLED, ROD_ATM, P_ATM, SEAL_DISSIPATIVE = \
-    range(_G, _G + 10)
-N_PARAMS = _G + 10
+from .layout import *  # noqa: F401,F403  (kernel.X, kernel.N_PARAMS, ... for callers)
+from .layout import (A1, A2, AXIS_A, AXIS_B, B_CRIT, C_SONIC, DEAD_ZONE, DYN_COUPLED, F_VISC,
+                     JIT, KAPPA, K_SEAL, L0, M_BODY_B, M_LOAD, M_PISTON, P1, P2, P_ATM,
+                     P_EXHAUST, P_SUPPLY, R_GAS, R_LAMINAR, RHO0, ROD_ATM, SEAL_DISSIPATIVE,
+                     STATE_AXIS, STROKE, T_GAS, TAU_SPOOL, V, X, XR)
+from .stick_slip import friction_level, move, solve_piece
 
-# --- state vector layout ---------------------------------------------------------------
-X, V, P1, P2, XR = range(5)
-STATE_AXIS = 5
-N_STATE = 10
-
-_JIT = dict(cache=True, fastmath=False)   # fastmath turned 5 V into a 6e-17 opening
+CORRECTOR_PASSES = 2
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def flow_function(r, b, r_laminar):
     """ISO 6358 flow function w(r) for pressure ratio r = P_down / P_up in [0, 1].
 
@@ -71,7 +54,7 @@ def flow_function(r, b, r_laminar):
     return math.sqrt(1.0 - s * s)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def mass_flow(p_from, p_to, opening, p, base):
     """Signed mass flow [kg/s] through one valve path from port ``p_from`` to ``p_to``.
 
@@ -86,7 +69,7 @@ def mass_flow(p_from, p_to, opening, p, base):
     return -scale * p_to * flow_function(p_from / p_to, p[base + B_CRIT], p[base + R_LAMINAR])
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def chamber_flows(xr, p1, p2, p, base):
     """Mass flows into the cap and rod chambers [kg/s] for spool opening xr in [-1, 1]."""
     ps = p[base + P_SUPPLY]
@@ -96,7 +79,7 @@ def chamber_flows(xr, p1, p2, p, base):
     return -mass_flow(p1, pe, -xr, p, base), mass_flow(ps, p2, -xr, p, base)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def pressure_rates(x, v, p1, p2, m1, m2, p, base):
     """Chamber pressure rates [Pa/s], eqs. (7)-(10), every m taken as flow *into* its chamber."""
     a1 = p[base + A1]
@@ -108,7 +91,7 @@ def pressure_rates(x, v, p1, p2, m1, m2, p, base):
             p[KAPPA] / v2 * (rt * m2 + p2 * a2 * v))
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def pneumatic_force(p1, p2, p, base):
     """Piston force of the chambers [N], eqs. (2)-(3) without the friction terms.
 
@@ -123,141 +106,55 @@ def pneumatic_force(p1, p2, p, base):
     return force
 
 
-@numba.njit(**_JIT)
-def friction(v, p1, p2, p, base):
-    """Friction force [N] and its slope dF/dv [N s/m], eqs. (15)-(16).
+@numba.njit(**JIT)
+def spool_target(voltage, dead_zone):
+    """Spool opening in [-1, 1] commanded by a coil voltage in [0, 10] V (5 V: closed).
 
-    ``f v + (F_c + F_br exp(-(v/v_s)^2) [+ k_p |P_1 - P_2|]) tanh(v / v_reg)``.
-    The slope drops the negative Stribeck part so the implicit step stays stable.
+    :param dead_zone: half-width d [V] of the valve's dead zone around 5 V, in [0, 5):
+        closed for |u - 5| <= d, else ``sign(u - 5) (|u - 5| - d) / (5 - d)``.
     """
-    stribeck = math.exp(-(v / p[base + V_STRIBECK]) ** 2)
-    level = p[base + F_COUL] + p[base + F_BREAK] * stribeck
-    if p[SEAL_DISSIPATIVE] > 0.5:
-        level += p[base + K_SEAL] * abs(p1 - p2)
-    vr = p[base + V_REG]
-    th = math.tanh(v / vr)
-    force = p[base + F_VISC] * v + level * th
-    slope = p[base + F_VISC] + level * (1.0 - th * th) / vr
-    return force, slope
-
-
-@numba.njit(**_JIT)
-def spool_target(voltage):
-    """Spool opening in [-1, 1] commanded by a coil voltage in [0, 10] V (5 V: closed)."""
-    xr = (voltage - 5.0) / 5.0
+    e = voltage - 5.0
+    if abs(e) <= dead_zone:
+        return 0.0
+    xr = (e - dead_zone) / (5.0 - dead_zone) if e > 0.0 else (e + dead_zone) / (5.0 - dead_zone)
     return min(1.0, max(-1.0, xr))
 
 
-@numba.njit(**_JIT)
-def _at_stop_pushing(x, v, acc, stroke):
-    """True when a piston at an end stop is pushed into it (the stop then holds it)."""
-    return (x <= 0.0 and v <= 0.0 and acc <= 0.0) or (x >= stroke and v >= 0.0 and acc >= 0.0)
+@numba.njit(**JIT)
+def mass_matrix(p):
+    """The 2x2 mass matrix [kg] of the generalised coordinates (x_a, x_b): (m11, m12, m22).
 
-
-@numba.njit(**_JIT)
-def rates(state, p, u, out):
-    """Continuous right-hand side d(state)/dt, for reference integrators (solve_ivp).
-
-    Same equations as :func:`advance`; end stops act as one-sided constraints (a
-    piston resting on a stop and pushed into it does not accelerate).
+    ``paper``: eqs. (5)-(6), two decoupled axes.  ``coupled``: Newton on the two
+    moving bodies (A's piston with B's body, m1; B's piston with the load, m2, at
+    x_a + x_b), kinetic energy m1 v_a^2 / 2 + m2 (v_a + v_b)^2 / 2, so each
+    cylinder's force and friction act on its own coordinate.
     """
-    forces = np.empty(2)
-    for k in range(2):
-        base = AXIS_A if k == 0 else AXIS_B
-        s = k * STATE_AXIS
-        x, v, p1, p2, xr = state[s + X], state[s + V], state[s + P1], state[s + P2], state[s + XR]
-        tau = p[base + TAU_SPOOL]
-        target = spool_target(u[k])
-        out[s + XR] = 0.0 if tau <= 0.0 else (target - xr) / tau
-        if tau <= 0.0:
-            xr = target
-        m1, m2 = chamber_flows(xr, p1, p2, p, base)
-        out[s + P1], out[s + P2] = pressure_rates(x, v, p1, p2, m1, m2, p, base)
-        ff, _ = friction(v, p1, p2, p, base)
-        forces[k] = pneumatic_force(p1, p2, p, base) - ff
-        out[s + X] = v
     m_a, m_b = p[AXIS_A + M_PISTON], p[AXIS_B + M_PISTON]
     if p[DYN_COUPLED] > 0.5:
-        m1_, m2_ = m_a + p[M_BODY_B], m_b + p[M_LOAD]
-        xa, va, xb, vb = state[X], state[V], state[STATE_AXIS + X], state[STATE_AXIS + V]
-        acc_a = (forces[0] - forces[1]) / m1_
-        acc_b = forces[1] / m2_ - acc_a
-        if _at_stop_pushing(xb, vb, acc_b, p[AXIS_B + STROKE]):    # B rides with A
-            acc_a = forces[0] / (m1_ + m2_)
-            acc_b = 0.0
-        if _at_stop_pushing(xa, va, acc_a, p[AXIS_A + STROKE]):    # B's body fixed
-            acc_a = 0.0
-            acc_b = forces[1] / m2_
-    else:   # eqs. (5)-(6)
-        acc_a = forces[0] / (p[M_LOAD] + m_a + p[M_BODY_B] + m_b)
-        acc_b = forces[1] / (p[M_LOAD] + m_b)
-    out[V] = acc_a
-    out[STATE_AXIS + V] = acc_b
-    for k in range(2):
-        s = k * STATE_AXIS
-        stroke = p[(AXIS_A if k == 0 else AXIS_B) + STROKE]
-        if _at_stop_pushing(state[s + X], state[s + V], out[s + V], stroke):
-            out[s + V] = 0.0
-            out[s + X] = 0.0
+        m1, m2 = m_a + p[M_BODY_B], m_b + p[M_LOAD]
+        return m1 + m2, m2, m2
+    return p[M_LOAD] + m_a + p[M_BODY_B] + m_b, 0.0, p[M_LOAD] + m_b
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _axis_rates(x, v, p1, p2, xr, p, base):
-    """Flows into both chambers, pressure rates, pneumatic force, friction and its slope."""
+    """Flows into both chambers, pressure rates and the pneumatic force of one axis."""
     m1, m2 = chamber_flows(xr, p1, p2, p, base)
     dp1, dp2 = pressure_rates(x, v, p1, p2, m1, m2, p, base)
-    ff, cf = friction(v, p1, p2, p, base)
-    return m1, m2, dp1, dp2, pneumatic_force(p1, p2, p, base), ff, cf
+    return m1, m2, dp1, dp2, pneumatic_force(p1, p2, p, base)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _stop_side(x, stroke):
     """-1 on the retracted stop, +1 on the extended stop, 0 in between."""
     if x <= 0.0:
-        return -1.0
+        return -1
     if x >= stroke:
-        return 1.0
-    return 0.0
+        return 1
+    return 0
 
 
-@numba.njit(**_JIT)
-def _velocity_increments(ra, rb, cfa, cfb, h, p, xa, va, xb, vb):
-    """Solve M dv = r - h c dv for both axes (friction slope c taken implicitly).
-
-    ``ra``, ``rb`` are the explicit impulses [N s] over the (half) step, ``h`` the
-    length that multiplies the friction slopes, (x, v) the state at the start.
-    In coupled dynamics an end stop that holds a piston transmits force: B resting
-    on its stop makes B's piston and load ride with A's rod; A resting on its stop
-    makes B's body fixed.
-    """
-    m_a, m_b = p[AXIS_A + M_PISTON], p[AXIS_B + M_PISTON]
-    if p[DYN_COUPLED] < 0.5:   # eqs. (5)-(6); stops are applied per axis afterwards
-        return (ra / (p[M_LOAD] + m_a + p[M_BODY_B] + m_b + h * cfa),
-                rb / (p[M_LOAD] + m_b + h * cfb))
-    # (m_a + M_b) a_a = F_a - F_b ;  (m_b + M_L)(a_a + a_b) = F_b, linearised in dv:
-    # [m1 + h ca, -h cb   ] [dva]   [ra - rb]
-    # [m2,       m2 + h cb] [dvb] = [rb     ]
-    m1_ = m_a + p[M_BODY_B]
-    m2_ = m_b + p[M_LOAD]
-    a11, a12 = m1_ + h * cfa, -h * cfb
-    a21, a22 = m2_, m2_ + h * cfb
-    det = a11 * a22 - a12 * a21
-    dva = ((ra - rb) * a22 - a12 * rb) / det
-    dvb = (a11 * rb - a21 * (ra - rb)) / det
-    side_a = _stop_side(xa, p[AXIS_A + STROKE])
-    side_b = _stop_side(xb, p[AXIS_B + STROKE])
-    if side_b != 0.0 and (vb + dvb) * side_b >= 0.0:      # B held by its stop
-        dva = ra / (m1_ + m2_ + h * cfa)
-        dvb = -vb
-    if side_a != 0.0 and (va + dva) * side_a >= 0.0:      # A held by its stop
-        dva = -va
-        dvb = rb / (m2_ + h * cfb)
-        if side_b != 0.0 and (vb + dvb) * side_b >= 0.0:
-            dvb = -vb
-    return dva, dvb
-
-
-@numba.njit(**_JIT)
+@numba.njit(**JIT)
 def _end_stops(x, v, stroke):
     """Inelastic end stops: a piston that would leave [0, stroke] rests on the stop."""
     if x <= 0.0 and v <= 0.0:
@@ -267,36 +164,49 @@ def _end_stops(x, v, stroke):
     return x, v
 
 
-@numba.njit(**_JIT)
-def _substep(state, p, u, h, mass_in):
+@numba.njit(**JIT)
+def _spool_end(xr0, voltage, dead_zone, tau, h):
+    """Spool opening after h [s]: its first-order lag solved exactly (tau = 0: at once)."""
+    target = spool_target(voltage, dead_zone)
+    if tau <= 0.0:
+        return target
+    return target + (xr0 - target) * math.exp(-h / tau)
+
+
+@numba.njit(**JIT)
+def _substep(state, p, u, h, mass_in, work):
     """One substep of length h [s] for one parameter set: IMEX Heun / trapezoidal.
 
-    Predictor: explicit Euler for flows and pressures, implicit Euler for friction.
-    Corrector: trapezoidal average of both stages (second order), the friction at the
-    new velocity linearised about the predictor.  The implicit friction keeps the
-    stiff static-friction damper stable; the trapezoid keeps the error O(h^2).
+    Predictor: explicit Euler for flows and pressures, the velocity step of
+    :func:`stick_slip.move` under the forces at the start.  Corrector: trapezoidal
+    average of the pneumatic forces and pressure rates of both stages, the friction
+    level at the mean velocity of the stages, the same exact velocity step (second
+    order where the motion is smooth).  A piston at rest whose mean applied force is
+    within its static friction ends the substep exactly where it began.
     """
     sa, sb = 0, STATE_AXIS
     xa0, va0, pa10, pa20 = state[sa + X], state[sa + V], state[sa + P1], state[sa + P2]
     xb0, vb0, pb10, pb20 = state[sb + X], state[sb + V], state[sb + P1], state[sb + P2]
+    stroke_a, stroke_b = p[AXIS_A + STROKE], p[AXIS_B + STROKE]
     # spool lag, exact over the substep; stage 1 uses the start, stage 2 the end value
-    xra0, xrb0 = state[sa + XR], state[sb + XR]
-    ta, tb = spool_target(u[0]), spool_target(u[1])
     tau_a, tau_b = p[AXIS_A + TAU_SPOOL], p[AXIS_B + TAU_SPOOL]
-    xra1 = ta if tau_a <= 0.0 else ta + (xra0 - ta) * math.exp(-h / tau_a)
-    xrb1 = tb if tau_b <= 0.0 else tb + (xrb0 - tb) * math.exp(-h / tau_b)
-    if tau_a <= 0.0:
-        xra0 = xra1
-    if tau_b <= 0.0:
-        xrb0 = xrb1
+    xra1 = _spool_end(state[sa + XR], u[0], p[AXIS_A + DEAD_ZONE], tau_a, h)
+    xrb1 = _spool_end(state[sb + XR], u[1], p[AXIS_B + DEAD_ZONE], tau_b, h)
+    xra0 = xra1 if tau_a <= 0.0 else state[sa + XR]
+    xrb0 = xrb1 if tau_b <= 0.0 else state[sb + XR]
+    m11, m12, m22 = mass_matrix(p)
+    da, db = p[AXIS_A + F_VISC], p[AXIS_B + F_VISC]
+    side_a, side_b = _stop_side(xa0, stroke_a), _stop_side(xb0, stroke_b)
 
     # stage 1 at the start of the substep
-    ma10, ma20, dpa10, dpa20, fpa0, ffa0, cfa0 = _axis_rates(xa0, va0, pa10, pa20, xra0, p, AXIS_A)
-    mb10, mb20, dpb10, dpb20, fpb0, ffb0, cfb0 = _axis_rates(xb0, vb0, pb10, pb20, xrb0, p, AXIS_B)
-    dva, dvb = _velocity_increments(h * (fpa0 - ffa0), h * (fpb0 - ffb0), cfa0, cfb0, h, p,
-                                    xa0, va0, xb0, vb0)
-    xa1, va1 = _end_stops(xa0 + h * (va0 + dva), va0 + dva, p[AXIS_A + STROKE])
-    xb1, vb1 = _end_stops(xb0 + h * (vb0 + dvb), vb0 + dvb, p[AXIS_B + STROKE])
+    ma10, ma20, dpa10, dpa20, fpa0 = _axis_rates(xa0, va0, pa10, pa20, xra0, p, AXIS_A)
+    mb10, mb20, dpb10, dpb20, fpb0 = _axis_rates(xb0, vb0, pb10, pb20, xrb0, p, AXIS_B)
+    la = friction_level(va0, pa10, pa20, p, AXIS_A)
+    lb = friction_level(vb0, pb10, pb20, p, AXIS_B)
+    va1, vb1, dxa, dxb, _, _ = move(m11, m12, m22, da, db, va0, vb0, fpa0, fpb0, la, lb,
+                                    side_a, side_b, h)
+    xa1, va1 = _end_stops(xa0 + dxa, va1, stroke_a)
+    xb1, vb1 = _end_stops(xb0 + dxb, vb1, stroke_b)
     floor_a = 1e-6 * p[AXIS_A + P_EXHAUST]
     floor_b = 1e-6 * p[AXIS_B + P_EXHAUST]
     pa11 = max(pa10 + h * dpa10, floor_a)
@@ -304,43 +214,104 @@ def _substep(state, p, u, h, mass_in):
     pb11 = max(pb10 + h * dpb10, floor_b)
     pb21 = max(pb20 + h * dpb20, floor_b)
 
-    # stage 2 at the predicted end of the substep
-    ma11, ma21, dpa11, dpa21, fpa1, ffa1, cfa1 = _axis_rates(xa1, va1, pa11, pa21, xra1, p, AXIS_A)
-    mb11, mb21, dpb11, dpb21, fpb1, ffb1, cfb1 = _axis_rates(xb1, vb1, pb11, pb21, xrb1, p, AXIS_B)
-    # M (v_new - v0) = h/2 (Fp0 + Fp1 - Ff0 - Ff(v_new)),  Ff(v_new) ~ Ff1 + c1 (v_new - v1)
+    # corrector passes: rates at the latest estimate of the end of the substep, then
+    # the trapezoid (the second pass makes the scheme close to the implicit trapezoid,
+    # whose smaller error matters where the Stribeck drop amplifies errors)
     half = 0.5 * h
-    ra = half * (fpa0 + fpa1 - ffa0 - ffa1) + half * cfa1 * (va1 - va0)
-    rb = half * (fpb0 + fpb1 - ffb0 - ffb1) + half * cfb1 * (vb1 - vb0)
-    dva, dvb = _velocity_increments(ra, rb, cfa1, cfb1, half, p, xa0, va0, xb0, vb0)
-    va2, vb2 = va0 + dva, vb0 + dvb
-    xa2, va2 = _end_stops(xa0 + half * (va0 + va2), va2, p[AXIS_A + STROKE])
-    xb2, vb2 = _end_stops(xb0 + half * (vb0 + vb2), vb2, p[AXIS_B + STROKE])
+    for _ in range(CORRECTOR_PASSES):
+        ma11, ma21, dpa11, dpa21, fpa1 = _axis_rates(xa1, va1, pa11, pa21, xra1, p, AXIS_A)
+        mb11, mb21, dpb11, dpb21, fpb1 = _axis_rates(xb1, vb1, pb11, pb21, xrb1, p, AXIS_B)
+        la = friction_level(0.5 * (va0 + va1), 0.5 * (pa10 + pa11), 0.5 * (pa20 + pa21), p, AXIS_A)
+        lb = friction_level(0.5 * (vb0 + vb1), 0.5 * (pb10 + pb11), 0.5 * (pb20 + pb21), p, AXIS_B)
+        va1, vb1, dxa, dxb, wa, wb = move(m11, m12, m22, da, db, va0, vb0, 0.5 * (fpa0 + fpa1),
+                                          0.5 * (fpb0 + fpb1), la, lb, side_a, side_b, h)
+        xa1, va1 = _end_stops(xa0 + dxa, va1, stroke_a)
+        xb1, vb1 = _end_stops(xb0 + dxb, vb1, stroke_b)
+        pa11 = max(pa10 + half * (dpa10 + dpa11), floor_a)
+        pa21 = max(pa20 + half * (dpa20 + dpa21), floor_a)
+        pb11 = max(pb10 + half * (dpb10 + dpb11), floor_b)
+        pb21 = max(pb20 + half * (dpb20 + dpb21), floor_b)
 
-    state[sa + X], state[sa + V], state[sa + XR] = xa2, va2, xra1
-    state[sb + X], state[sb + V], state[sb + XR] = xb2, vb2, xrb1
+    state[sa + X], state[sa + V], state[sa + XR] = xa1, va1, xra1
+    state[sb + X], state[sb + V], state[sb + XR] = xb1, vb1, xrb1
     # a positive floor only guards round-off; the flow law keeps P near [P_e, P_s]
-    state[sa + P1] = max(pa10 + half * (dpa10 + dpa11), floor_a)
-    state[sa + P2] = max(pa20 + half * (dpa20 + dpa21), floor_a)
-    state[sb + P1] = max(pb10 + half * (dpb10 + dpb11), floor_b)
-    state[sb + P2] = max(pb20 + half * (dpb20 + dpb21), floor_b)
+    state[sa + P1], state[sa + P2] = pa11, pa21
+    state[sb + P1], state[sb + P2] = pb11, pb21
     mass_in[0] += half * (ma10 + ma11)
     mass_in[1] += half * (ma20 + ma21)
     mass_in[2] += half * (mb10 + mb11)
     mass_in[3] += half * (mb20 + mb21)
+    work[0] += wa
+    work[1] += wb
 
 
-@numba.njit(**_JIT)
-def advance(states, params, commands, period, n_sub, mass_in):
+@numba.njit(**JIT)
+def _holds(state, p):
+    """Whether static friction (and the end stops) hold both pistons at rest under the
+    present pneumatic forces (the stick test of :func:`stick_slip.solve_piece`)."""
+    sa, sb = 0, STATE_AXIS
+    fa = pneumatic_force(state[sa + P1], state[sa + P2], p, AXIS_A)
+    fb = pneumatic_force(state[sb + P1], state[sb + P2], p, AXIS_B)
+    la = friction_level(0.0, state[sa + P1], state[sa + P2], p, AXIS_A)
+    lb = friction_level(0.0, state[sb + P1], state[sb + P2], p, AXIS_B)
+    m11, m12, m22 = mass_matrix(p)
+    side_a = _stop_side(state[sa + X], p[AXIS_A + STROKE])
+    side_b = _stop_side(state[sb + X], p[AXIS_B + STROKE])
+    va, vb, _, _ = solve_piece(m11, m12, m22, fa, fb, la, lb, 0, 0, side_a, side_b)
+    return va == 0.0 and vb == 0.0
+
+
+@numba.njit(**JIT)
+def period_step(state, p, u, period, n_sub, n_rest, mass_in, work):
+    """Advance one set by one control period under constant commands.
+
+    Substeps of ``period / n_sub``.  A period that starts with both pistons at rest
+    is first tried in ``n_rest`` longer substeps: when both stay exactly at rest
+    throughout and static friction still holds them at its end, that is the result
+    (only the chamber pressures moved, and they are smooth); otherwise the period is
+    done again from its start in the short substeps, so every start of motion is
+    resolved by them.  Deterministic: the same inputs give the same bits.
+
+    :param state: (10,) state, updated in place.
+    :param p: packed parameters.
+    :param u: (2,) coil voltages [V].
+    :param period: control period [s].
+    :param n_sub: substeps per period while anything moves.
+    :param n_rest: substeps per period while both pistons rest (0: never try).
+    :param mass_in: (4,) accumulated chamber masses [kg], updated.
+    :param work: (2,) accumulated friction work [J], updated.
+    """
+    if n_rest > 0 and state[V] == 0.0 and state[STATE_AXIS + V] == 0.0:
+        saved, saved_mass, saved_work = state.copy(), mass_in.copy(), work.copy()
+        held = True
+        for _ in range(n_rest):
+            _substep(state, p, u, period / n_rest, mass_in, work)
+            if state[V] != 0.0 or state[STATE_AXIS + V] != 0.0:
+                held = False
+                break
+        if held and _holds(state, p):
+            return
+        state[:] = saved
+        mass_in[:] = saved_mass
+        work[:] = saved_work
+    h = period / n_sub
+    for _ in range(n_sub):
+        _substep(state, p, u, h, mass_in, work)
+
+
+@numba.njit(**JIT)
+def advance(states, params, commands, period, n_sub, n_rest, mass_in, work):
     """Advance every set by one control period under constant commands (zero-order hold).
 
     :param states: (N, 10) states, updated in place.
     :param params: (N, N_PARAMS) packed parameters.
     :param commands: (N, 2) coil voltages [V] of valves A and B.
     :param period: control period [s].
-    :param n_sub: substeps per period (substep = period / n_sub).
+    :param n_sub: substeps per period while anything moves (substep = period / n_sub).
+    :param n_rest: substeps per period while both pistons rest (:func:`period_step`).
     :param mass_in: (N, 4) accumulated mass into chambers a1, a2, b1, b2 [kg], updated.
+    :param work: (N, 2) accumulated friction work of axes a and b [J] (>= 0), updated.
     """
-    h = period / n_sub
     for i in range(states.shape[0]):
-        for _ in range(n_sub):
-            _substep(states[i], params[i], commands[i], h, mass_in[i])
+        period_step(states[i], params[i], commands[i], period, n_sub, n_rest, mass_in[i],
+                    work[i])

@@ -14,9 +14,10 @@ from . import kernel as k
 _p_law = numba.njit(cache=True)(p_law_voltage)
 
 
+
 @numba.njit(cache=True)
 def run_closed_loop(state, params, gains, before, after, step_index, n_steps, period, n_sub,
-                    states, commands, setpoints, mass_in):
+                    n_rest, states, commands, setpoints, mass_in, work):
     """Run every set's closed loop for ``n_steps`` control periods, recording each instant.
 
     :param state: (N, 10) initial states, advanced in place.
@@ -24,12 +25,14 @@ def run_closed_loop(state, params, gains, before, after, step_index, n_steps, pe
     :param gains: (N,) P gains [V/m].
     :param before: (N, 2) setpoints of A and B [m] before the step.
     :param after: (N, 2) setpoints of A and B [m] from control instant ``step_index`` on.
+    :param n_sub: substeps per period while anything moves.
+    :param n_rest: substeps per period while both pistons rest (``kernel.period_step``).
     :param states: (n_steps+1, N, 10) output: the state at each control instant.
     :param commands: (n_steps+1, N, 2) output: the valve voltages [V] from each instant.
     :param setpoints: (n_steps+1, N, 2) output: the setpoints in force at each instant.
     :param mass_in: (N, 4) accumulated chamber masses [kg], updated.
+    :param work: (N, 2) accumulated friction work of axes a and b [J], updated.
     """
-    h = period / n_sub
     u = commands[0, 0].copy()
     for i in range(state.shape[0]):
         s = state[i]
@@ -41,5 +44,4 @@ def run_closed_loop(state, params, gains, before, after, step_index, n_steps, pe
             commands[step, i] = u
             setpoints[step, i] = target
             if step < n_steps:
-                for _ in range(n_sub):
-                    k._substep(s, params[i], u, h, mass_in[i])
+                k.period_step(s, params[i], u, period, n_sub, n_rest, mass_in[i], work[i])

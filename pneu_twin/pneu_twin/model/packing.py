@@ -20,12 +20,12 @@ def _pack_axis(vec: np.ndarray, base: int, cyl: CylinderParams) -> None:
     vec[base + k.B_CRIT] = valve.critical_pressure_ratio
     vec[base + k.R_LAMINAR] = valve.laminar_pressure_ratio
     vec[base + k.TAU_SPOOL] = valve.spool_time_constant_s
+    vec[base + k.DEAD_ZONE] = valve.dead_zone_v
     vec[base + k.F_VISC] = fr.viscous_n_s_m
     vec[base + k.F_COUL] = fr.coulomb_n
     vec[base + k.F_BREAK] = fr.breakaway_n
     vec[base + k.V_STRIBECK] = fr.stribeck_velocity_m_s
     vec[base + k.K_SEAL] = fr.seal_coefficient_m2
-    vec[base + k.V_REG] = fr.regularisation_velocity_m_s
 
 
 def pack(params: PlantParams) -> np.ndarray:

@@ -71,12 +71,16 @@ class ValveParams:
         r -> 1); in (b, 1), or 0 for off (the paper's plain ISO 6358).
     :param spool_time_constant_s: first-order lag of the spool [s], >= 0; 0 =
         instantaneous (the paper's assumption).
+    :param dead_zone_v: half-width d of the valve's dead zone around the 5 V centre
+        [V], in [0, 5): the spool stays closed for |u - 5| <= d and opens
+        ``sign(u - 5) (|u - 5| - d) / (5 - d)`` beyond; 0 = none.
     """
 
     sonic_conductance_m3_s_pa: float = 1.462e-8
     critical_pressure_ratio: float = 0.28
     laminar_pressure_ratio: float = 0.0
     spool_time_constant_s: float = 0.0
+    dead_zone_v: float = 0.0
 
     def validate(self, path: str) -> None:
         _check_range(f'{path}.sonic_conductance_m3_s_pa', self.sonic_conductance_m3_s_pa, 0.0, 1e-5)
@@ -87,22 +91,24 @@ class ValveParams:
                          self.critical_pressure_ratio, 1.0, high_open=True)
         _check_range(f'{path}.spool_time_constant_s', self.spool_time_constant_s, 0.0, 10.0,
                      low_open=False)
+        _check_range(f'{path}.dead_zone_v', self.dead_zone_v, 0.0, 5.0, low_open=False,
+                     high_open=True)
 
 
 @dataclass(frozen=True)
 class FrictionParams:
-    """Stribeck plus seal friction, eqs. (15)-(16).
+    """Stribeck plus seal friction, eqs. (15)-(16), with exact static friction.
 
-    ``F_f = f v + (F_c + F_br exp(-(v/v_s)^2)) sgn(v) + seal term``, where ``sgn`` is
-    ``tanh(v / v_reg)``: a regularised sign that makes static friction a very stiff
-    damper below ``v_reg`` (the stepper treats it implicitly).
+    ``F_f = f v + (F_c + F_br exp(-(v/v_s)^2)) Sign(v) + seal term``, where ``Sign``
+    is set-valued at rest: a piston at rest stays at rest while the net applied force
+    is within the static friction ``F_c + F_br`` (plus ``k_p |P_1 - P_2|`` with the
+    dissipative seal term), and starts when it exceeds it (:mod:`.stick_slip`).
 
     :param viscous_n_s_m: viscous coefficient f [N s/m], >= 0.
     :param coulomb_n: Coulomb (kinetic) force F_c [N], >= 0.
     :param breakaway_n: break-away excess F_br over Coulomb [N], >= 0.
     :param stribeck_velocity_m_s: v_s [m/s], > 0.
     :param seal_coefficient_m2: k_p [N/Pa = m^2], >= 0.
-    :param regularisation_velocity_m_s: v_reg of the regularised sign [m/s], > 0.
     """
 
     viscous_n_s_m: float = 100.0
@@ -110,7 +116,6 @@ class FrictionParams:
     breakaway_n: float = 200.0
     stribeck_velocity_m_s: float = 0.1
     seal_coefficient_m2: float = 3e-6
-    regularisation_velocity_m_s: float = 1e-3
 
     def validate(self, path: str) -> None:
         _check_range(f'{path}.viscous_n_s_m', self.viscous_n_s_m, 0.0, 1e6, low_open=False)
@@ -119,8 +124,6 @@ class FrictionParams:
         _check_range(f'{path}.stribeck_velocity_m_s', self.stribeck_velocity_m_s, 0.0, 100.0)
         _check_range(f'{path}.seal_coefficient_m2', self.seal_coefficient_m2, 0.0, 1.0,
                      low_open=False)
-        _check_range(f'{path}.regularisation_velocity_m_s', self.regularisation_velocity_m_s,
-                     0.0, 1.0)
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,9 @@ from .packing import initial_state, pack
 from .params import PlantParams
 
 DEFAULT_PERIOD_S = 1e-3
-DEFAULT_SUBSTEP_S = 2.5e-5   # halving it moves the 100 mm step response < 0.01 mm (tests/test_model_numerics.py)
+# halving both moves the 100 mm step response < 0.01 mm (tests/test_model_numerics.py)
+DEFAULT_SUBSTEP_S = 1e-4        # while anything moves
+DEFAULT_REST_SUBSTEP_S = 2.5e-4  # while both pistons rest (kernel.period_step)
 
 
 class CommandError(ValueError):
@@ -70,14 +72,17 @@ class Plant:
 
     :param params: validated plant parameters.
     :param period_s: control period [s] (the plant node's step), in (0, 1].
-    :param substep_s: longest integrator substep [s].
+    :param substep_s: longest integrator substep [s] while anything moves.
+    :param rest_substep_s: longest substep [s] while both pistons rest.
     """
 
     def __init__(self, params: PlantParams, period_s: float = DEFAULT_PERIOD_S,
-                 substep_s: float = DEFAULT_SUBSTEP_S) -> None:
+                 substep_s: float = DEFAULT_SUBSTEP_S,
+                 rest_substep_s: float = DEFAULT_REST_SUBSTEP_S) -> None:
         self.params = params
         self.period_s = float(period_s)
         self.n_sub = substeps_per_period(period_s, substep_s)
+        self.n_rest = substeps_per_period(period_s, rest_substep_s)
         self._p = pack(params)[None, :]
         self._u = np.full((1, 2), 5.0)
         self.reset()
@@ -86,6 +91,7 @@ class Plant:
         """Back to the initial state at t = 0."""
         self._state = initial_state(self.params)[None, :]
         self.mass_in_kg = np.zeros((1, 4))
+        self.friction_work_j = np.zeros((1, 2))
         self.steps = 0
 
     @property
@@ -113,6 +119,7 @@ class Plant:
         """
         self._u[0, 0] = check_voltage('voltage_a', voltage_a_v)
         self._u[0, 1] = check_voltage('voltage_b', voltage_b_v)
-        k.advance(self._state, self._p, self._u, self.period_s, self.n_sub, self.mass_in_kg)
+        k.advance(self._state, self._p, self._u, self.period_s, self.n_sub, self.n_rest,
+                  self.mass_in_kg, self.friction_work_j)
         self.steps += 1
         return self.reading()

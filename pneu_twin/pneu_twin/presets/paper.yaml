@@ -22,13 +22,13 @@ cylinder_a:
     critical_pressure_ratio: 0.28        # [read] b
     laminar_pressure_ratio: 0.0          # [assumed] off: the paper uses plain ISO 6358
     spool_time_constant_s: 0.0           # [read] "valve dynamics sufficiently faster": instantaneous
+    dead_zone_v: 0.0                     # [assumed] none; the introduction names a dead zone, its width is not given
   friction:
     viscous_n_s_m: 100.0        # [assumed] lost in the OCR; order of published identifications for 25-80 mm bores (10^2 N s/m); calibrate (pneu calibrate)
     coulomb_n: 30.0             # [assumed] lost in the OCR; tens of N as published for such bores; calibrate
     breakaway_n: 200.0          # [reconstructed] "200 N", label partly read
     stribeck_velocity_m_s: 0.1  # [read] v_sa
     seal_coefficient_m2: 3.0e-6 # [reconstructed] printed "3 N/Pa" (impossible); read as 3 N/MPa
-    regularisation_velocity_m_s: 1.0e-3  # [assumed] numerical: tanh(v / 1 mm/s) stands for sign(v)
 
 cylinder_b:
   area_cap_m2: 25.0e-4          # [reconstructed] Table II P3 level 1 "25" (56 mm bore)
@@ -43,13 +43,13 @@ cylinder_b:
     critical_pressure_ratio: 0.28        # [read]
     laminar_pressure_ratio: 0.0          # [assumed] off, as for A
     spool_time_constant_s: 0.0           # [read] as for A
+    dead_zone_v: 0.0                     # [assumed] as for A
   friction:
     viscous_n_s_m: 100.0        # [assumed] as for A
     coulomb_n: 30.0             # [assumed] as for A
     breakaway_n: 200.0          # [reconstructed] as for A
     stribeck_velocity_m_s: 0.1  # [read] v_sb
     seal_coefficient_m2: 3.0e-6 # [reconstructed] as for A
-    regularisation_velocity_m_s: 1.0e-3  # [assumed] numerical, as for A
 
 body_mass_b_kg: 0.4             # [read] M_b
 load_mass_kg: 3.0               # [read] M_L
