@@ -5,7 +5,6 @@ Agreement with the event-driven reference is in test_model_stick_slip.py.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest

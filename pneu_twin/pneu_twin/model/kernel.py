@@ -178,11 +178,14 @@ def _substep(state, p, u, h, mass_in, work):
     """One substep of length h [s] for one parameter set: IMEX Heun / trapezoidal.
 
     Predictor: explicit Euler for flows and pressures, the velocity step of
-    :func:`stick_slip.move` under the forces at the start.  Corrector: trapezoidal
-    average of the pneumatic forces and pressure rates of both stages, the friction
-    level at the mean velocity of the stages, the same exact velocity step (second
-    order where the motion is smooth).  A piston at rest whose mean applied force is
-    within its static friction ends the substep exactly where it began.
+    :func:`stick_slip.move` under the forces at the start.  Corrector (twice, each
+    pass at the previous pass's end state): trapezoidal average of the pneumatic
+    forces and pressure rates of start and end, the friction level at the mean
+    velocity, the same exact velocity step.  Second order where the motion is
+    smooth; the second pass brings the scheme close to the implicit trapezoid, whose
+    smaller error constant matters where the Stribeck drop after break-away
+    amplifies differences.  A piston at rest whose mean applied force is within its
+    static friction ends the substep exactly where it began.
     """
     sa, sb = 0, STATE_AXIS
     xa0, va0, pa10, pa20 = state[sa + X], state[sa + V], state[sa + P1], state[sa + P2]
@@ -215,8 +218,7 @@ def _substep(state, p, u, h, mass_in, work):
     pb21 = max(pb20 + h * dpb20, floor_b)
 
     # corrector passes: rates at the latest estimate of the end of the substep, then
-    # the trapezoid (the second pass makes the scheme close to the implicit trapezoid,
-    # whose smaller error matters where the Stribeck drop amplifies errors)
+    # the trapezoid
     half = 0.5 * h
     for _ in range(CORRECTOR_PASSES):
         ma11, ma21, dpa11, dpa21, fpa1 = _axis_rates(xa1, va1, pa11, pa21, xra1, p, AXIS_A)
