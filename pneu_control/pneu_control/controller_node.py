@@ -23,6 +23,7 @@ import sys
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
+from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from pneu_control.graph_guard import RunTracker, attach_guard
 from pneu_control.logic import VALVE_CENTRE_V, PController
@@ -69,11 +70,15 @@ class ControllerNode(Node):
         self._setpoint_m: float | None = None
         self._waiting_logged = False
         self._command = ValveCommand()
-        self._valve_pub = self.create_publisher(ValveCommand, valve_topic(self.axis), VALVE_QOS)
+        # QoS overrides (`-p qos_overrides./pneu/a/state.subscription.reliability:=best_effort`)
+        # let the controller meet a real rig whose transducers publish best effort
+        overridable = QoSOverridingOptions.with_default_policies()
+        self._valve_pub = self.create_publisher(ValveCommand, valve_topic(self.axis), VALVE_QOS,
+                                                qos_overriding_options=overridable)
         self.create_subscription(Setpoint, axis_setpoint_topic(self.axis), self._on_setpoint,
                                  SETPOINT_QOS)
         self.create_subscription(CylinderState, state_topic(self.axis), self._on_state,
-                                 STATE_QOS)
+                                 STATE_QOS, qos_overriding_options=overridable)
         self._runs = RunTracker()
         self.guard = attach_guard(self, f'controller {self.axis}',
                                   (valve_topic(self.axis), state_topic(self.axis)))

@@ -23,10 +23,10 @@ period (seconds) per wait in Fast DDS.
 A best-effort subscriber matches a reliable publisher (a live plot may use it); a
 reliable subscriber does not match a best-effort publisher, and a transient_local
 subscriber does not match a volatile publisher.  So the splitter takes
-``/pneu/setpoint`` through two subscriptions, :data:`SETPOINT_QOS` (latched
-setpoints, also for a splitter started later) and :data:`SETPOINT_ANY_QOS` (any
-publisher: ``ros2 topic pub`` with its defaults, a bridge, a best-effort client),
-and applies a sample both deliver once.  A ``ros2 topic pub`` on a full ROS install
+``/pneu/setpoint`` (and the recorder every setpoint topic) through the three
+subscriptions of :data:`SETPOINT_INPUT_QOS`: latched setpoints (also for a
+splitter started later), ROS's default profile (``ros2 topic pub`` with its
+defaults, a bridge) and best-effort clients; a sample several deliver is applied once.  A ``ros2 topic pub`` on a full ROS install
 may pass ``--qos-durability transient_local`` so that a splitter started later
 still gets the setpoint; a volatile publication reaches a running splitter.
 """
@@ -60,14 +60,19 @@ STATE_QOS = QoSProfile(depth=10_000, history=HistoryPolicy.KEEP_LAST,
 VALVE_QOS = QoSProfile(depth=10_000, history=HistoryPolicy.KEEP_LAST,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
-# The second subscription of a setpoint input: best effort and volatile match every
-# publisher (ROS's default profile reliable/volatile/10, sensor data best-effort, a
-# latched one), which the transient_local subscription above does not: a reliable
-# transient_local reader refuses volatile writers.  Used beside SETPOINT_QOS, so a
-# latched setpoint is still served to a late joiner; a sample both deliver is taken once.
+# The other subscriptions of a setpoint input.  A reliable transient_local reader
+# refuses volatile writers, so beside SETPOINT_QOS (latched setpoints, served to a
+# late joiner) a setpoint input also subscribes reliable/volatile (ROS's default
+# profile: `ros2 topic pub`, bridges; reliable, so a sample sent while the reader is
+# still discovering the writer is repaired, not lost) and best-effort/volatile
+# (sensor-data clients).  A sample more than one of them delivers is taken once.
+SETPOINT_DEFAULT_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                                  reliability=ReliabilityPolicy.RELIABLE,
+                                  durability=DurabilityPolicy.VOLATILE)
 SETPOINT_ANY_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                               reliability=ReliabilityPolicy.BEST_EFFORT,
                               durability=DurabilityPolicy.VOLATILE)
+SETPOINT_INPUT_QOS = (SETPOINT_QOS, SETPOINT_DEFAULT_QOS, SETPOINT_ANY_QOS)
 CLOCK_QOS = QoSProfile(depth=10_000, history=HistoryPolicy.KEEP_LAST,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)

@@ -25,7 +25,7 @@ from rclpy.node import Node
 
 from pneu_control.graph_guard import attach_guard
 from pneu_control.logic import SetpointSplitter
-from pneu_control.qos import SETPOINT_ANY_QOS, SETPOINT_QOS, SETPOINT_TOPIC, axis_setpoint_topic
+from pneu_control.qos import SETPOINT_INPUT_QOS, SETPOINT_QOS, SETPOINT_TOPIC, axis_setpoint_topic
 from pneu_control.runtime import run_node
 from pneu_interfaces.msg import Setpoint
 
@@ -54,7 +54,7 @@ class SplitterNode(Node):
         self._pubs = {axis: self.create_publisher(Setpoint, axis_setpoint_topic(axis),
                                                   SETPOINT_QOS) for axis in ('a', 'b')}
         # latched publishers (pneu setpoint) and any other (ROS defaults, best effort)
-        for qos in (SETPOINT_QOS, SETPOINT_ANY_QOS):
+        for qos in SETPOINT_INPUT_QOS:
             self.create_subscription(Setpoint, SETPOINT_TOPIC, self._on_setpoint, qos)
         # one twin per domain: a second splitter is a rival (pneu_control.graph_guard)
         self.guard = attach_guard(self, 'splitter', [axis_setpoint_topic(a) for a in ('a', 'b')])
@@ -76,8 +76,9 @@ class SplitterNode(Node):
         return SetParametersResult(successful=True)
 
     def _on_setpoint(self, msg: Setpoint) -> None:
-        # a latched reliable publisher reaches both subscriptions: take its sample once
-        key = (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id, msg.position)
+        # a latched reliable publisher reaches several subscriptions: take its sample once
+        key = (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id,
+               msg.position.hex())   # hex: a NaN equals itself, so its copies are dropped too
         if key == self._last_key:
             return
         self._last_key = key

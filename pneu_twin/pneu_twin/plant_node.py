@@ -63,6 +63,7 @@ from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterValueException, ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rclpy.task import Future
@@ -175,13 +176,18 @@ class PlantNode(Node):
         self._clock_msg = ClockMsg()
         state_qos = QoSProfile(depth=int(get('state_history_depth')), history=STATE_QOS.history,
                                reliability=STATE_QOS.reliability, durability=STATE_QOS.durability)
-        self._state_pubs = {axis: self.create_publisher(CylinderState, state_topic(axis), state_qos)
+        # QoS overrides (`-p qos_overrides./pneu/a/valve.subscription.reliability:=...`) so
+        # the plant can stand in for a rig whose drivers use other profiles
+        overridable = QoSOverridingOptions.with_default_policies()
+        self._state_pubs = {axis: self.create_publisher(CylinderState, state_topic(axis), state_qos,
+                                                        qos_overriding_options=overridable)
                             for axis in AXES}
         self._clock_pub = (self.create_publisher(ClockMsg, CLOCK_TOPIC, CLOCK_QOS)
                            if self.mode == 'lockstep' else None)
         self._valve_subs = {
             axis: self.create_subscription(ValveCommand, valve_topic(axis),
-                                           lambda msg, a=axis: self._on_valve(a, msg), VALVE_QOS)
+                                           lambda msg, a=axis: self._on_valve(a, msg), VALVE_QOS,
+                                           qos_overriding_options=overridable)
             for axis in AXES}
         # latest valid command per axis (5 V before any)
         self._held = {axis: VALVE_CENTRE_V for axis in AXES}

@@ -55,6 +55,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from pneu_control.qos import SETPOINT_INPUT_QOS
 from pneu_twin.bag import TOPICS_BY_NAME, TWIN_TOPICS, BagWriter, OfferedQos
 from pneu_twin.bag.cdr import CLOCK, CYLINDER_STATE
 from pneu_twin.bag.delivery import StampGaps, TopicDelivery
@@ -62,8 +63,6 @@ from pneu_twin.bag.queued_writer import QueuedWriter
 from pneu_twin.bag.recording_info import TopicLoss
 
 STREAM_DEPTH = 10_000
-LATCHED_DEPTH = 1
-VOLATILE_SETPOINT_DEPTH = 10
 TAKE_BATCH = 1000        # samples taken per callback at most, so every topic gets its turn
 DEFAULT_FLUSH_PERIOD_S = 0.5
 GRAPH_CHECK_PERIOD_S = 0.5   # how often publisher counts are looked at [s]
@@ -83,16 +82,8 @@ def message_class(msgtype: str) -> type:
 def subscription_qos(latched: bool) -> tuple[QoSProfile, ...]:
     """The recorder's QoS profiles for a topic: one per subscription it makes (see the
     module docstring for why)."""
-    if latched:
-        return (QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=LATCHED_DEPTH,
-                           reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL),
-                QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=VOLATILE_SETPOINT_DEPTH,
-                           reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.VOLATILE),
-                QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=VOLATILE_SETPOINT_DEPTH,
-                           reliability=ReliabilityPolicy.BEST_EFFORT,
-                           durability=DurabilityPolicy.VOLATILE))
+    if latched:     # the splitter's three, so the bag holds what the splitter could take
+        return SETPOINT_INPUT_QOS
     return (QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE),)
