@@ -23,6 +23,7 @@ COMMANDS: dict[str, str] = {
     'taguchi': 'taguchi',
     'calibrate': 'calibrate',
     'doe': 'doe',
+    'fidelity': 'fidelity',
 }
 
 

@@ -127,6 +127,8 @@ class ReferenceItem:
     :param observation: what was observed.
     :param levels: size levels (P1..P4, each 1-3), or None for the base sizes.
     :param initial_position_m: (x_a, x_b) at t = 0 [m], or None for the base's.
+    :param area_scale: factor on the areas of the levels [-], > 0: Table II's areas are
+        read as ``value x 1e-4 m^2`` (1, the level file's unit) or ``x 1e-5`` (0.1).
     """
 
     label: str
@@ -134,6 +136,7 @@ class ReferenceItem:
     observation: SettlingTimeObservation | TrajectoryObservation
     levels: tuple[int, int, int, int] | None = None
     initial_position_m: tuple[float, float] | None = None
+    area_scale: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -174,19 +177,23 @@ def _check_levels(levels: Sequence[int], where: str) -> tuple[int, int, int, int
 def table_reference(design_levels: Sequence[Sequence[int]],
                     settling_times_s: Sequence[float | Sequence[float]], *,
                     scenario: StepScenario = StepScenario(setpoint_m=0.1, duration_s=5.0),
-                    band: float = DEFAULT_BAND, name: str = 'table') -> Reference:
+                    band: float = DEFAULT_BAND, name: str = 'table',
+                    area_scale: float = 1.0) -> Reference:
     """A table of settling times per size combination (like Table IV).
 
     :param design_levels: levels (P1..P4) of each row.
     :param settling_times_s: each row's settling time [s], or its repeated runs.
     :param scenario: the step every row was measured with (Table IV: 0 -> 100 mm).
     :param band: settling band [-] of the measurements.
+    :param area_scale: factor on the levels' areas [-], > 0 (see :class:`ReferenceItem`).
     :raises CalibrationError: levels outside 1-3, rows of unequal count, times <= 0,
         or times the scenario cannot produce (above ``(1 - hold) * duration``).
     """
     if len(design_levels) != len(settling_times_s):
         raise CalibrationError(f'{name}: {len(design_levels)} rows of levels but '
                                f'{len(settling_times_s)} settling times')
+    if not (math.isfinite(area_scale) and area_scale > 0.0):
+        raise CalibrationError(f'{name}: area scale {area_scale!r} must be a finite number > 0')
     horizon = (1.0 - DEFAULT_HOLD_FRACTION) * scenario.duration_s
     items = []
     for row, (levels, times) in enumerate(zip(design_levels, settling_times_s), start=1):
@@ -198,7 +205,8 @@ def table_reference(design_levels: Sequence[Sequence[int]],
                                        'run can show settled')
         items.append(ReferenceItem(f'trial-{row}', scenario,
                                    SettlingTimeObservation(runs, band),
-                                   levels=_check_levels(levels, f'{name} row {row}')))
+                                   levels=_check_levels(levels, f'{name} row {row}'),
+                                   area_scale=float(area_scale)))
     return Reference(name, 'table', tuple(items))
 
 

@@ -22,8 +22,11 @@ from .reference import Reference, ReferenceItem
 
 
 def item_params(base: PlantParams, item: ReferenceItem) -> PlantParams:
-    """``base`` at the item's sizes and initial positions."""
+    """``base`` at the item's sizes (areas times the item's area scale) and initial
+    positions."""
     params = base if item.levels is None else sized_params(base, item.levels, item.label)
+    if item.area_scale != 1.0:
+        params = scale_areas(params, item.area_scale)
     if item.initial_position_m is not None:
         # Transducer noise can read a retracted piston a hair below 0: clip to the stroke.
         xa = min(max(item.initial_position_m[0], 0.0), params.cylinder_a.stroke_m)
@@ -31,6 +34,14 @@ def item_params(base: PlantParams, item: ReferenceItem) -> PlantParams:
         params = replace(params, initial=replace(params.initial, position_a_m=xa,
                                                  position_b_m=xb))
     return params
+
+
+def scale_areas(params: PlantParams, factor: float) -> PlantParams:
+    """``params`` with both cylinders' cap and rod areas multiplied by ``factor`` [-]."""
+    return replace(params, **{
+        name: replace(cyl, area_cap_m2=cyl.area_cap_m2 * factor,
+                      area_rod_m2=cyl.area_rod_m2 * factor)
+        for name, cyl in (('cylinder_a', params.cylinder_a), ('cylinder_b', params.cylinder_b))})
 
 
 def simulate_points(reference: Reference, base: PlantParams, free: Sequence[FreeParameter],

@@ -1,0 +1,93 @@
+"""Compare the twin with the paper's Table IV under every reading of its damaged values.
+
+Each reading (a documented mapping of the lost or damaged values onto parameters:
+area unit, exponent of C, gain unit, seal term, valve dead zone, initial pressures;
+see pneu_twin.study.fidelity_readings) has its lost friction values fitted to Table IV
+inside the physical bounds of its bores, then the nine L9 trials are simulated
+offline: settling times of X (2 % band, 5 s, null = not settled), RMS error, Taguchi
+optimum, factor ranking, F of P1, stick intervals, plausibility.  Without --reading
+every reading runs, plus a regime map of the P1 effect (minutes); with --reading only
+the named ones (seconds).  Progress goes to stderr.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from ..cli import UsageError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('--reading', nargs='+', action='extend', default=[], metavar='NAME',
+                        help='run only these readings (default: all, with the regime map); '
+                             '--reading list prints the names')
+    parser.add_argument('--json', action='store_true', help='print the study as JSON')
+    parser.add_argument('--report', metavar='MD', help='write a Markdown report here')
+    parser.add_argument('--plot', metavar='PNG', help='draw settling times and regime maps here')
+    parser.add_argument('--starts', type=int, default=None,
+                        help='global-stage points of each fit (default 16)')
+    parser.add_argument('--max-nfev', type=int, default=None,
+                        help='residual evaluations of each local fit (default 6)')
+
+
+def _check_output(option: str, path: str | None, suffix: str) -> None:
+    if path is None:
+        return
+    target = Path(path)
+    if target.suffix.lower() != suffix:
+        raise UsageError(f'{option} {path!r} must end in {suffix}')
+    if not target.parent.resolve().is_dir():
+        raise UsageError(f'{option} {path!r}: directory {target.parent} does not exist')
+
+
+def _progress(line: str) -> None:
+    print(f'pneu fidelity: {line}', file=sys.stderr, flush=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..study.fidelity_readings import ReadingError, reading_names, select_readings
+    if args.reading == ['list']:
+        print('\n'.join(reading_names()))
+        return 0
+    _check_output('--report', args.report, '.md')
+    _check_output('--plot', args.plot, '.png')
+    from ..study.fidelity_runner import FitBudget
+    budget = FitBudget()
+    for option, value, low in (('--starts', args.starts, 1), ('--max-nfev', args.max_nfev, 1)):
+        if value is not None and not low <= value <= 1000:
+            raise UsageError(f'{option} = {value} is outside the allowed range [{low}, 1000]')
+    budget = FitBudget(starts=args.starts or budget.starts,
+                       max_nfev=args.max_nfev or budget.max_nfev)
+    try:
+        readings = select_readings(args.reading)
+    except ReadingError as error:
+        raise UsageError(str(error)) from None
+    from ..study.fidelity_regime import regime_maps
+    from ..study.fidelity_report import markdown_report, plot_study, study_dict, to_json
+    from ..study.fidelity_runner import run_readings
+    began = time.perf_counter()
+    results = run_readings(readings, budget, _progress)
+    maps = None
+    if not args.reading:
+        _progress('regime map (2 x 25 L9) ...')
+        maps = regime_maps()
+    wall = time.perf_counter() - began
+    _progress(f'done in {wall:.0f} s')
+    conditions = {'band': 0.02, 'setpoint_m': 0.1, 'duration_s': 5.0,
+                  'unsettled_counts_as_s': 5.0, 'fit_starts': budget.starts,
+                  'fit_max_nfev': budget.max_nfev}
+    document = study_dict(results, maps, wall, conditions)
+    if args.report:
+        Path(args.report).write_text(markdown_report(document, results, maps))
+    if args.plot:
+        plot_study(args.plot, results, maps)
+    if args.json:
+        print(to_json(document))
+    else:
+        from ..study.fidelity_report import readings_table
+        print('\n'.join(readings_table(results)))
+        for r in results:
+            print(f'{r.name}: {r.why}')
+    return 0
