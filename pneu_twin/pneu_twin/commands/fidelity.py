@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 from ..cli import UsageError
@@ -27,9 +26,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--report', metavar='MD', help='write a Markdown report here')
     parser.add_argument('--plot', metavar='PNG', help='draw settling times and regime maps here')
     parser.add_argument('--starts', type=int, default=None,
-                        help='global-stage points of each fit (default 16)')
+                        help='global-stage points of each fit (default 12)')
     parser.add_argument('--max-nfev', type=int, default=None,
-                        help='residual evaluations of each local fit (default 6)')
+                        help='residual evaluations of each local fit (default 4)')
+    parser.add_argument('--jobs', type=int, default=2,
+                        help='worker processes (default 2: this machine\'s cores)')
 
 
 def _check_output(option: str, path: str | None, suffix: str) -> None:
@@ -55,7 +56,8 @@ def run(args: argparse.Namespace) -> int:
     _check_output('--plot', args.plot, '.png')
     from ..study.fidelity_runner import FitBudget
     budget = FitBudget()
-    for option, value, low in (('--starts', args.starts, 1), ('--max-nfev', args.max_nfev, 1)):
+    for option, value, low in (('--starts', args.starts, 1), ('--max-nfev', args.max_nfev, 1),
+                               ('--jobs', args.jobs, 1)):
         if value is not None and not low <= value <= 1000:
             raise UsageError(f'{option} = {value} is outside the allowed range [{low}, 1000]')
     budget = FitBudget(starts=args.starts or budget.starts,
@@ -64,20 +66,15 @@ def run(args: argparse.Namespace) -> int:
         readings = select_readings(args.reading)
     except ReadingError as error:
         raise UsageError(str(error)) from None
-    from ..study.fidelity_regime import regime_maps
     from ..study.fidelity_report import markdown_report, plot_study, study_dict, to_json
-    from ..study.fidelity_runner import run_readings
-    began = time.perf_counter()
-    results = run_readings(readings, budget, _progress)
-    maps = None
-    if not args.reading:
-        _progress('regime map (2 x 25 L9) ...')
-        maps = regime_maps()
-    wall = time.perf_counter() - began
+    from ..study.fidelity_study import run_study
+    study = run_study(readings, budget, with_maps=not args.reading, jobs=args.jobs,
+                      progress=_progress)
+    results, maps, wall = study.readings, study.maps, study.wall_s
     _progress(f'done in {wall:.0f} s')
     conditions = {'band': 0.02, 'setpoint_m': 0.1, 'duration_s': 5.0,
                   'unsettled_counts_as_s': 5.0, 'fit_starts': budget.starts,
-                  'fit_max_nfev': budget.max_nfev}
+                  'fit_max_nfev': budget.max_nfev, 'jobs': args.jobs}
     document = study_dict(results, maps, wall, conditions)
     if args.report:
         Path(args.report).write_text(markdown_report(document, results, maps))

@@ -81,13 +81,16 @@ def design_bores(base: PlantParams, area_scale: float) -> DesignBores:
 
 
 def friction_bounds(bores: DesignBores) -> dict[str, tuple[float, float]]:
-    """Fit bounds of the lost friction values for these bores (the plausible box).
+    """Fit bounds of the lost friction values for these bores: a box inside the limits of
+    the module docs (every point of it passes :func:`judge` but for F_br <= 2 F_c).
 
     :returns: {dotted name: (low, high)} in N s/m and N.
     """
     coulomb = (COULOMB_FRACTION[0] * bores.thrust_max_n, COULOMB_FRACTION[1] * bores.thrust_min_n)
-    breakaway_high = min(BREAKAWAY_PER_COULOMB_MAX * coulomb[1],
-                         STATIC_FRACTION_MAX * bores.thrust_min_n - coulomb[0])
+    # So that any point of the box keeps static friction within its limit: F_br up to
+    # the static limit less the largest Coulomb force.  (F_br <= 2 F_c couples the two
+    # and is checked on the result, not imposed by the box.)
+    breakaway_high = STATIC_FRACTION_MAX * bores.thrust_min_n - coulomb[1]
     return {'friction.viscous_n_s_m': (0.0, VISCOUS_PER_BORE_N_S_M_PER_M * bores.bore_min_m),
             'friction.coulomb_n': coulomb,
             'friction.breakaway_n': (0.0, breakaway_high)}
@@ -105,51 +108,68 @@ def free_speed_m_s(params: PlantParams, axis: str, area_m2: float) -> float:
             * gas.gas_constant_j_kg_k * gas.temperature_k / area_m2)
 
 
-def judge(params: PlantParams, bores: DesignBores) -> tuple[bool, str]:
-    """Whether the values of ``params`` are physically plausible for the study's bores.
+def violations(params: PlantParams, bores: DesignBores) -> list[tuple[str, str]]:
+    """Every limit of the module docs that ``params`` violates for the study's bores.
 
     :param params: the reading's parameters (friction and valves; sizes are the trials').
     :param bores: the extreme bores of the study at the reading's area unit.
-    :returns: (plausible, the reasons: every violated limit, or what was checked).
+    :returns: (dotted field, e.g. ``cylinder_a.friction.viscous_n_s_m``, the reason) pairs.
     """
-    problems: list[str] = []
+    problems: list[tuple[str, str]] = []
     d_min_mm, d_max_mm = 1e3 * bores.bore_min_m, 1e3 * bores.bore_max_m
     for axis in ('a', 'b'):
-        cyl = getattr(params, f'cylinder_{axis}')
+        name = f'cylinder_{axis}'
+        cyl = getattr(params, name)
         fr = cyl.friction
         f_max = VISCOUS_PER_BORE_N_S_M_PER_M * bores.bore_min_m
         if fr.viscous_n_s_m > f_max:
-            problems.append(f'{axis}: viscous {fr.viscous_n_s_m:.4g} N s/m > {f_max:.0f} '
-                            f'(10 N s/m per mm of the {d_min_mm:.0f} mm bore)')
+            problems.append((f'{name}.friction.viscous_n_s_m',
+                             f'viscous {fr.viscous_n_s_m:.4g} N s/m > {f_max:.0f} (10 N s/m per '
+                             f'mm of the {d_min_mm:.0f} mm bore)'))
         lo = COULOMB_FRACTION[0] * bores.thrust_max_n
         hi = COULOMB_FRACTION[1] * bores.thrust_min_n
         if not lo <= fr.coulomb_n <= hi:
-            problems.append(f'{axis}: Coulomb {fr.coulomb_n:.4g} N outside {lo:.3g}-{hi:.3g} N '
-                            f'(0.5-15 % of the {d_max_mm:.0f}/{d_min_mm:.0f} mm thrust)')
+            problems.append((f'{name}.friction.coulomb_n',
+                             f'Coulomb {fr.coulomb_n:.4g} N outside {lo:.3g}-{hi:.3g} N (0.5-15 % '
+                             f'of the {d_max_mm:.0f}/{d_min_mm:.0f} mm thrust)'))
         static = fr.coulomb_n + fr.breakaway_n
         if static > STATIC_FRACTION_MAX * bores.thrust_min_n:
-            problems.append(f'{axis}: static friction {static:.4g} N > 25 % of the '
-                            f'{d_min_mm:.0f} mm bore\'s {bores.thrust_min_n:.4g} N thrust')
+            problems.append((f'{name}.friction.breakaway_n',
+                             f'static friction {static:.4g} N > 25 % of the {d_min_mm:.0f} mm '
+                             f"bore's {bores.thrust_min_n:.4g} N thrust"))
         if fr.breakaway_n > BREAKAWAY_PER_COULOMB_MAX * fr.coulomb_n:
-            problems.append(f'{axis}: break-away excess {fr.breakaway_n:.4g} N > 2 x Coulomb '
-                            f'{fr.coulomb_n:.4g} N (static > 3x kinetic)')
+            problems.append((f'{name}.friction.breakaway_n',
+                             f'break-away excess {fr.breakaway_n:.4g} N > 2 x Coulomb '
+                             f'{fr.coulomb_n:.4g} N (static > 3x kinetic)'))
         seal = fr.seal_coefficient_m2 * (cyl.supply_pressure_pa - cyl.exhaust_pressure_pa)
         if seal > SEAL_FRACTION_MAX * bores.thrust_min_n:
-            problems.append(f'{axis}: seal force {seal:.3g} N > 10 % of the smallest thrust')
+            problems.append((f'{name}.friction.seal_coefficient_m2',
+                             f'seal force {seal:.3g} N > 10 % of the smallest thrust'))
         v_small = free_speed_m_s(params, axis, bores.area_min_m2)
         v_large = free_speed_m_s(params, axis, bores.area_max_m2)
         if v_small > FREE_SPEED_M_S[1]:
-            problems.append(f'{axis}: valve too large for the {d_min_mm:.0f} mm bore (free '
-                            f'speed {v_small:.3g} m/s > {FREE_SPEED_M_S[1]:g})')
+            problems.append((f'{name}.valve.sonic_conductance_m3_s_pa',
+                             f'valve too large for the {d_min_mm:.0f} mm bore (free speed '
+                             f'{v_small:.3g} m/s > {FREE_SPEED_M_S[1]:g})'))
         if v_large < FREE_SPEED_M_S[0]:
-            problems.append(f'{axis}: valve too small for the {d_max_mm:.0f} mm bore (free '
-                            f'speed {v_large:.3g} m/s < {FREE_SPEED_M_S[0]:g})')
+            problems.append((f'{name}.valve.sonic_conductance_m3_s_pa',
+                             f'valve too small for the {d_max_mm:.0f} mm bore (free speed '
+                             f'{v_large:.3g} m/s < {FREE_SPEED_M_S[0]:g})'))
         dead_zone = getattr(cyl.valve, DEAD_ZONE_FIELD, 0.0)
         if dead_zone > DEAD_ZONE_MAX_V:
-            problems.append(f'{axis}: valve dead zone {dead_zone:.3g} V > {DEAD_ZONE_MAX_V:g} V')
+            problems.append((f'{name}.valve.{DEAD_ZONE_FIELD}',
+                             f'valve dead zone {dead_zone:.3g} V > {DEAD_ZONE_MAX_V:g} V'))
+    return problems
+
+
+def judge(params: PlantParams, bores: DesignBores) -> tuple[bool, str]:
+    """Whether the values of ``params`` are physically plausible for the study's bores.
+
+    :returns: (plausible, the reasons: every violated limit once, or what was checked).
+    """
+    problems = violations(params, bores)
     if problems:
         # The two cylinders usually share values: say each problem once.
-        unique = list(dict.fromkeys(p.split(': ', 1)[1] for p in problems))
-        return False, '; '.join(unique)
-    return True, (f'friction and valve within the physical bounds for {d_min_mm:.0f}-'
-                  f'{d_max_mm:.0f} mm bores')
+        return False, '; '.join(dict.fromkeys(reason for _, reason in problems))
+    return True, (f'friction and valve within the physical bounds for '
+                  f'{1e3 * bores.bore_min_m:.0f}-{1e3 * bores.bore_max_m:.0f} mm bores')

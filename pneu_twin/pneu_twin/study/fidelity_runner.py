@@ -56,9 +56,9 @@ class FitBudget:
     :param seed: seed of the Latin hypercube.
     """
 
-    starts: int = 16
+    starts: int = 12
     refine: int = 1
-    max_nfev: int = 6
+    max_nfev: int = 4
     seed: int = 0
 
     def options(self) -> FitOptions:
@@ -248,24 +248,11 @@ def run_reading(reading: Reading, budget: FitBudget = FitBudget()) -> ReadingRes
                     mapping=reading.describe_changes())
 
 
-def run_readings(readings: Sequence[Reading], budget: FitBudget = FitBudget(),
-                 progress: Progress | None = None) -> list[ReadingResult]:
-    """Run readings in order, reporting each start and result to ``progress``."""
-    out = []
-    began = time.perf_counter()
-    for index, reading in enumerate(readings, start=1):
-        if progress:
-            what = 'fit + L9' if reading.fit and not reading.not_evaluated else 'L9'
-            progress(f'[{index}/{len(readings)}] {reading.name}: '
-                     f'{"skipped" if reading.not_evaluated else what} ...')
-        result = run_reading(reading, budget)
-        out.append(result)
-        if progress:
-            rmse = 'not evaluated' if result.rmse_s is None else \
-                f'RMSE {result.rmse_s:.3f} s, optimum {"".join(map(str, result.optimum))}'
-            progress(f'[{index}/{len(readings)}] {reading.name}: {rmse} '
-                     f'({result.wall_s:.1f} s; {time.perf_counter() - began:.0f} s total)')
-    return out
+def progress_line(index: int, total: int, result: ReadingResult, began: float) -> str:
+    what = 'not evaluated' if result.rmse_s is None else \
+        f'RMSE {result.rmse_s:.3f} s, optimum {"".join(map(str, result.optimum))}'
+    return (f'[{index}/{total}] {result.name}: {what} ({result.wall_s:.1f} s; '
+            f'{time.perf_counter() - began:.0f} s since start)')
 
 
 def finite_or_none(value: float | None) -> float | None:
