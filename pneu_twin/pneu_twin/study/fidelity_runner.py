@@ -29,7 +29,7 @@ import numpy as np
 from ..calibration import (FitOptions, calibrate, resolve_free, table_reference)
 from ..calibration.reference import Reference
 from ..calibration.residuals import simulate_points
-from ..model.params import PlantParams, load_params
+from ..model.params import ParameterError, PlantParams, load_params
 from ..model.sizes import FACTORS, paper_trials
 from .fidelity_metrics import rms_error_s, settling_time_s, trial_sticks
 from .fidelity_plausibility import (DEAD_ZONE_BOUNDS_V, DesignBores, design_bores,
@@ -236,7 +236,10 @@ def run_reading(reading: Reading, budget: FitBudget = FitBudget()) -> ReadingRes
             from .fidelity_two_term import two_term_stability
             extra['stability'] = two_term_stability(load_params('paper'))
         return not_evaluated(reading, extra)
-    base = reading.base()
+    try:
+        base = reading.base()
+    except ParameterError as error:   # a preset not written (yet), or refused
+        return not_evaluated(replace(reading, not_evaluated=str(error)))
     if reading.preset is not None:
         scale = area_scale_of(base)
         return evaluate(reading.name, reading.summary, base, scale, began=began)
