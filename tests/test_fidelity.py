@@ -74,6 +74,7 @@ def test_the_json_has_the_agreed_layout_and_an_rmse_from_its_own_settling_times(
     assert isinstance(paper['sticks'], int) and isinstance(paper['plausible'], bool)
     assert paper_reading['paper']['optimum'] == [3, 3, 1, 2]          # Table V
     assert paper_reading['paper']['f_p1'] == pytest.approx(51.3778, abs=1e-3)   # Table VI
+    assert paper_reading['paper']['rmse_of_the_mean_s'] == pytest.approx(float(np.std(TABLE_IV)))
     two_term = paper_reading['readings'][1]
     assert two_term['settling_times_s'] is None and two_term['why'].startswith('not evaluated')
     assert 'regime_map' not in paper_reading   # only in the full run

@@ -17,9 +17,14 @@ def paper_summary() -> dict[str, Any]:
     analysis = analyse_taguchi(paper_trials(), table_iv_s())
     order = sorted(range(4), key=lambda j: (analysis.sn_table.rank[j], j))
     means = analysis.mean_table.level_means[0]
+    table = table_iv_s()
+    mean = sum(table) / len(table)
     return {'optimum': list(analysis.optimal_levels), 'ranking': [FACTORS[j] for j in order],
             'f_p1': analysis.numeric_anova.factors[0].f_value,
-            'p1_effect_s': means[2] - means[0]}
+            'p1_effect_s': means[2] - means[0],
+            # the RMSE of predicting Table IV's mean for every trial: a reading above it
+            # predicts the table worse than a constant
+            'rmse_of_the_mean_s': math.sqrt(sum((t - mean) ** 2 for t in table) / len(table))}
 
 
 def study_dict(results: Sequence[ReadingResult], maps: Sequence[RegimeMap] | None,
@@ -88,7 +93,9 @@ def markdown_report(document: dict[str, Any], results: Sequence[ReadingResult],
              f'Table IV (paper): optimum {_levels(paper["optimum"])}, ranking '
              f'{" ".join(paper["ranking"])}, F(P1) = {paper["f_p1"]:.1f}, P1 effect '
              f'{paper["p1_effect_s"]:.2f} s.  Settling of X, 2 % band, 0 -> 100 mm, 5 s; '
-             'a trial that does not settle counts as 5 s in the RMSE and the Taguchi analysis.',
+             'a trial that does not settle counts as 5 s in the RMSE and the Taguchi analysis. '
+             f'Predicting the table\'s mean for every trial gives an RMSE of '
+             f'{paper["rmse_of_the_mean_s"]:.3f} s.',
              '', '## Readings', '', *readings_table(results), '',
              '## Settling times [s] (n.s. = not settled)', '', *settling_table(results), '',
              '## Why', '']
