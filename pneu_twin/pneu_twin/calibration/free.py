@@ -63,6 +63,8 @@ CYLINDER_FIELDS: dict[str, ParameterSpec] = {
         '-', 0.1, 0.6, False, 'ISO 6358 b of real valves, 0.1-0.6'),
     'valve.spool_time_constant_s': ParameterSpec(
         's', 0.0, 0.05, False, 'proportional valve spool lags: 0-50 ms'),
+    'valve.dead_zone_v': ParameterSpec(
+        'V', 0.0, 1.5, False, 'spool overlap: 0-30 % of the 5 V half range'),
 }
 GLOBAL_FIELDS: dict[str, ParameterSpec] = {
     'control.gain_v_per_m': ParameterSpec(
