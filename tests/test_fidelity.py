@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 import yaml
 
+from pneu_twin.calibration import apply_values, resolve_free
 from pneu_twin.calibration.residuals import item_params
 from pneu_twin.calibration.reference import table_reference
 from pneu_twin.cli import main as pneu_main
@@ -110,6 +111,12 @@ def test_readings_are_the_documented_parameter_mappings():
     assert by_name['area-1e-5'].area_scale == 0.1 and by_name['area-1e-4'].area_scale == 1.0
     with pytest.raises(ReadingError, match='known: paper'):
         select_readings(['area-1e-6'])
+    # the dead zone is fitted through the calibration's own parameter path
+    dead_zone = by_name['area-1e-5+dead-zone']
+    assert dead_zone.fit_dead_zone and not dead_zone.not_evaluated
+    free = resolve_free(['valve.dead_zone_v'], dead_zone.base(), {'valve.dead_zone_v': (0, 1.5)})
+    fitted = apply_values(dead_zone.base(), free, [0.4])
+    assert fitted.cylinder_a.valve.dead_zone_v == fitted.cylinder_b.valve.dead_zone_v == 0.4
 
 
 def test_area_scale_reaches_every_trial_and_is_read_back_from_a_preset():
