@@ -52,6 +52,27 @@ def wide_fit(reading: Reading, start: PlantParams | None = None,
     return calibrate(reading_reference(reading.area_scale), base, free, options)
 
 
+PLAUSIBLE_REFIT = FitOptions(starts=32, refine=2, max_nfev=8, profile_points=0, seed=2)
+
+
+def plausible_refit(reading: Reading, options: FitOptions = PLAUSIBLE_REFIT):
+    """Refit a reading's lost friction values inside the plausible box of its bores (as the
+    study does, with a larger search), for a preset: returns the evaluation (JSON data)
+    with the fitted values."""
+    from .fidelity_plausibility import friction_bounds
+    from .fidelity_runner import _clip_into
+    bounds = friction_bounds(design_bores(reading.base(), reading.area_scale))
+    base = _clip_into(reading.base(), bounds)
+    free = resolve_free(list(bounds), base, bounds)
+    result = calibrate(reading_reference(reading.area_scale), base, free, options)
+    evaluation = evaluate(reading.name, reading.summary, result.fitted_params,
+                          reading.area_scale)
+    out = evaluation.to_dict()
+    out['fitted'] = {p.name: p.value for p in result.parameters}
+    out['fit_rmse_s'] = result.rms
+    return out
+
+
 def _fmt(value: Any) -> str:
     if value is None:
         return 'null'
@@ -129,6 +150,7 @@ def paper_fit_preset(reading_name: str, out: Path) -> dict[str, Any]:
               '(paper 51.4).',
               'Plausibility: ' + ('all values within the physical bounds' if plausible else
                                   'IMPLAUSIBLE: ' + why) + '.',
+              'Every value without a note is the paper preset\'s (provenance in paper.yaml).',
               'Regenerate: python -m pneu_twin.study.fidelity_presets ' + reading.name, '']
     out.write_text(preset_text(at_optimum, header, notes))
     return evaluation.to_dict()
@@ -138,7 +160,14 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('reading', help='the reading to refit (the study\'s closest)')
     parser.add_argument('--out', type=Path, default=PRESET_DIR / 'paper-fit.yaml')
+    parser.add_argument('--plausible', action='store_true',
+                        help='only refit inside the plausible box and print the result '
+                             '(the evidence for the paper preset); writes nothing')
     args = parser.parse_args(argv)
+    if args.plausible:
+        import json
+        print(json.dumps(plausible_refit(select_readings([args.reading])[0]), indent=1))
+        return 0
     evaluation = paper_fit_preset(args.reading, args.out)
     print(f'wrote {args.out}: RMSE {evaluation["rmse_s"]:.3f} s, optimum '
           f'{evaluation["optimum"]}, plausible {evaluation["plausible"]}: {evaluation["why"]}')
