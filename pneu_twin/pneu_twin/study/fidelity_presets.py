@@ -1,8 +1,9 @@
 """Presets from the evidence: write the closest reproduction of Table IV as a preset.
 
 ``paper-fit`` is the closest reproduction of Table IV found, regardless of
-plausibility: the best reading of the study refitted with wide bounds (viscous,
-Coulomb, break-away, and the gain and the sonic conductance) and written as a full
+plausibility: the best reading of the study, from the study's own fit, refitted with
+wide bounds (viscous, Coulomb, break-away, and the gain and the sonic conductance)
+and written as a full
 parameter file at the paper's optimum sizes, every value tagged and every value
 outside the physical bounds of :mod:`.fidelity_plausibility` flagged ``IMPLAUSIBLE``.
 
@@ -113,7 +114,11 @@ def preset_text(params: PlantParams, header: list[str], notes: dict[str, str]) -
 def paper_fit_preset(reading_name: str, out: Path) -> dict[str, Any]:
     """Fit, evaluate and write ``paper-fit``; returns the evaluation (as JSON data)."""
     reading = select_readings([reading_name])[0]
-    result = wide_fit(reading)
+    # Start from the study's own fit of the reading (deterministic), so the wide search
+    # can only improve on it: the start is the first point of its global stage.
+    from .fidelity_runner import run_reading
+    study_fit = run_reading(reading).fitted_params
+    result = wide_fit(reading, start=study_fit)
     fitted = replace(result.fitted_params, name='paper-fit')
     evaluation = evaluate('paper-fit', f'wide refit of {reading.name}', fitted,
                           reading.area_scale)

@@ -158,6 +158,8 @@ def all_readings() -> list[Reading]:
     """Every reading of the full study, in report order."""
     return [
         Reading('paper', 'the paper preset as it stands (no fit)', fit=False, preset='paper'),
+        Reading('paper-plausible', 'the paper-plausible preset as it stands: the most plausible '
+                                   'reading found (no fit)', fit=False, preset='paper-plausible'),
         Reading('paper-fit', 'the paper-fit preset as it stands: the closest reproduction of '
                              'Table IV found (no fit)', fit=False, preset='paper-fit'),
         *_variants(1.0, '1e-4'),
