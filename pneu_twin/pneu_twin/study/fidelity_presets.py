@@ -105,7 +105,7 @@ def preset_text(params: PlantParams, header: list[str], notes: dict[str, str]) -
                 continue
             note = notes.get(where, '')
             text = ' ' * indent + f'{key}: {_fmt(value)}'
-            lines.append(f'{text:<44}# {note}' if note else text)
+            lines.append(f'{text:<43} # {note}' if note else text)
 
     emit(params.to_dict(), '', 0)
     return '\n'.join(lines) + '\n'
