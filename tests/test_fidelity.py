@@ -212,3 +212,26 @@ def test_the_p1_effect_is_level_3_minus_level_1_with_unsettled_as_the_duration()
     assert p1_effect_s(TABLE_IV, 5.0) == pytest.approx((1.5 + 1.2 + 1.4 - 2.4 - 2.5 - 2.6) / 3)
     times = [1.0, 1.0, None, 2.0, 2.0, 2.0, 0.5, 0.5, 0.5]
     assert p1_effect_s(times, 5.0) == pytest.approx(0.5 - 7.0 / 3)
+
+
+@pytest.mark.parametrize('preset', ['paper-plausible', 'paper-fit'])
+def test_a_preset_from_the_evidence_still_gives_the_figures_its_header_states(preset):
+    # The header was written from the study; a model change that moves the figures must
+    # show up here, so the preset is regenerated (or its text corrected) with it.
+    from pneu_twin.model.params import PRESET_DIR
+    from pneu_twin.study.fidelity_runner import run_reading
+    import re
+    text = (PRESET_DIR / f'{preset}.yaml').read_text()
+    reading = select_readings([preset])[0]
+    got = run_reading(reading)
+    assert got.settling_times_s is not None, got.why
+    if preset == 'paper-fit':
+        stated = float(re.search(r'RMSE ([0-9.]+) s', text).group(1))
+        assert got.rmse_s == pytest.approx(stated, abs=5e-4)
+        assert got.plausible is False and 'IMPLAUSIBLE' in text
+    else:
+        stated = float(re.search(r'--reading paper-plausible` gives RMSE ([0-9.]+) s',
+                                 text).group(1))
+        assert got.rmse_s == pytest.approx(stated, abs=5e-4)
+        assert got.plausible is True, got.why
+        assert got.unsettled == 0

@@ -25,6 +25,10 @@
 # changing it is left to a decision on those tests.  `paper-fit` is the closest
 # reproduction regardless of plausibility.
 #
+# As written (rounded values), `pneu fidelity --reading paper-plausible` gives RMSE 0.909 s,
+# settling times [s] 1.55, 1.75, 3.82, 2.38, 1.80, 1.79, 3.26, 2.26, 1.93 (all settle),
+# optimum 2211, ranking P4 P3 P2 P1, F(P1) 0.06, 84 stick intervals, plausible.
+#
 # Provenance tags as in paper.yaml; [fitted] = fitted by `pneu fidelity` (rounded to 4
 # digits), with the bounds of the study's bores.
 name: paper-plausible

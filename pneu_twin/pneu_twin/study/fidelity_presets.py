@@ -156,6 +156,9 @@ def paper_fit_preset(reading_name: str, out: Path) -> dict[str, Any]:
               'Plausibility: ' + ('all values within the physical bounds' if plausible else
                                   'IMPLAUSIBLE: ' + why) + '.',
               'Every value without a note is the paper preset\'s (provenance in paper.yaml).',
+              *(['Areas in 1e-5 m^2: `pneu fidelity --reading paper-fit` evaluates the L9 at this',
+                 'unit; `pneu doe` and the level table (presets/l9_levels.yaml) size in 1e-4 m^2.']
+                if reading.area_scale != 1.0 else []),
               'Regenerate: python -m pneu_twin.study.fidelity_presets ' + reading.name, '']
     out.write_text(preset_text(at_optimum, header, notes))
     return evaluation.to_dict()
