@@ -7,6 +7,12 @@
 #   [read]           printed in the paper and legible in the OCR
 #   [reconstructed]  printed but damaged; the value chosen in shared/reference/paper-model.md
 #   [assumed]        not in the paper (lost or never given); our choice, with the reason
+#
+# `pneu fidelity` (README, "The twin beside the paper") compares readings of these values
+# with Table IV: paper-plausible.yaml is the most plausible reading it found, paper-fit.yaml
+# the closest reproduction regardless of plausibility.  This preset stays as read: its
+# 200 N break-away on 30 N Coulomb is implausible (7.7x static/kinetic), but the friction
+# and graph tests pin its physics.
 name: paper
 
 cylinder_a:
