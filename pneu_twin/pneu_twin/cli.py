@@ -25,6 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     'taguchi': ('taguchi', 'Taguchi analysis of an L9 table'),
     'calibrate': ('calibrate', 'fit free parameters to reference data'),
     'doe': ('doe', 'the L9 study through the graph'),
+    'fidelity': ('fidelity', 'the twin beside the paper: readings of Table I-II against Table IV'),
 }
 
 
