@@ -25,6 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     'taguchi': ('taguchi', 'Taguchi analysis of an L9 table'),
     'calibrate': ('calibrate', 'fit free parameters to reference data'),
     'doe': ('doe', 'the L9 study through the graph'),
+    'robust': ('robust', 'robust design: the L9 of the sizes under an outer array of noise'),
 }
 
 
