@@ -17,6 +17,9 @@ on each machine with this checkout bootstrapped and scripts/env.sh sourced).  Th
 results are identical to the bit on every engine.  Finished tasks are kept in
 DIR/tasks: rerun with the same --out to resume.  Writes DIR/robust.json and
 DIR/report.md; prints the report (or the JSON with --json); progress on stderr.
+With --graph every run goes through the composed ROS graph in lock-step sim time
+instead (recorded to DIR/graph, analysed from its bag; --workers N runs N graphs at
+once); lock-step graph runs equal the offline ones, so the numbers do too.
 Exit status 1 if the engine failed, 2 for bad options.
 """
 from __future__ import annotations
@@ -57,6 +60,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='runs per task (default 9)')
     parser.add_argument('--no-confirm', action='store_true',
                         help='skip the confirmation runs')
+    parser.add_argument('--graph', action='store_true',
+                        help='run every run through the composed ROS graph (lock-step, '
+                             'recorded to DIR/graph); --workers N: N graphs at once')
 
 
 class _Bars:
@@ -104,6 +110,15 @@ def _config(args: argparse.Namespace):
 def _executor(args: argparse.Namespace):
     from pneu_twin.engine.executors import EngineError, InProcessExecutor, dask_executor
 
+    if args.graph:
+        from pneu_twin.engine.graph import GRAPH_BAND, GraphExecutor
+        if args.scheduler is not None:
+            raise UsageError('--graph runs the graphs on this machine; it does not take '
+                             '--scheduler')
+        if args.band != GRAPH_BAND:
+            raise UsageError(f'--graph analyses its bags with --band {GRAPH_BAND}; got '
+                             f'{args.band!r}')
+        return GraphExecutor(args.out / 'graph', args.workers or 1)
     if args.workers is None and args.scheduler is None:
         return InProcessExecutor()
     try:
@@ -126,9 +141,10 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(str(error)) from None
     bars = _Bars()
     executor = _executor(args)
+    store = getattr(executor, 'store_name', 'tasks')
     print(f'pneu robust: {len(plan.design)} x {len(plan.conditions)} runs of '
           f'{config.duration_s:g} s on {executor.kind} ({executor.workers} worker(s)), '
-          f'tasks kept in {config.out}/tasks', file=sys.stderr)
+          f'tasks kept in {config.out}/{store}', file=sys.stderr)
     try:
         result = run_robust(config, executor, plan, on_progress=bars)
     except EngineError as error:

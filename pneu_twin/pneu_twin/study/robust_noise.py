@@ -188,8 +188,10 @@ def outer_conditions(spec: NoiseSpec, array: str) -> list[OuterCondition]:
     conditions = []
     for run, row in enumerate(outer_array(array), start=1):
         levels = tuple(int(level) for level in row[:len(varied)])
-        values = {'move_m': DEFAULT_MOVE_M, **held}
-        values.update({f.name: used[f.name][level - 1] for f, level in zip(varied, levels)})
+        chosen = {f.name: used[f.name][level - 1] for f, level in zip(varied, levels)}
+        # file order, then the move when the file does not name it
+        values = {f.name: chosen.get(f.name, held.get(f.name)) for f in spec.factors}
+        values.setdefault('move_m', DEFAULT_MOVE_M)
         conditions.append(OuterCondition(run, levels, values))
     return conditions
 

@@ -287,7 +287,9 @@ def run_robust(config: RobustConfig, executor, plan: StudyPlan | None = None,
     from .taguchi import additive_prediction
 
     plan = plan or plan_study(config)
-    store = TaskStore(config.out / 'tasks') if config.out is not None else None
+    # A graph executor keeps its results apart from the offline ones (its own folder).
+    store_name = getattr(executor, 'store_name', 'tasks')
+    store = TaskStore(config.out / store_name) if config.out is not None else None
     report = (lambda stage: (lambda p: on_progress(stage, p))) if on_progress else (
         lambda stage: None)
     design = plan.design
