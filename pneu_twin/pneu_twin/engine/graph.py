@@ -5,8 +5,10 @@ controllers, splitter, recorder), recorded and analysed from its bag by the runn
 of ``pneu doe`` (:func:`pneu_twin.study.doe_runner.run_trials`: its own ROS domain
 per run, up to ``jobs`` graphs at once, a bag with lost samples recorded again).
 Lock-step runs equal the offline closed loop sample for sample, so a sweep through
-the graph gives the offline sweep's numbers, at some seconds of wall time per run
-instead of a tenth.  Its task results are kept apart (``store_name``), so an
+the graph gives the offline sweep's positions to the bit and its settling times to
+the nanosecond (the bag's stamps are integer nanoseconds, 0.568 s, where the offline
+loop's times are k x period, 0.5680000000000001 s), at several seconds of wall time
+per run instead of a tenth.  Its task results are kept apart (``store_name``), so an
 offline resume never answers for a graph run or the other way round.
 
 The bag is analysed with the 2 % band (the runner's); other bands are refused.
