@@ -47,16 +47,17 @@ def main() -> None:
 
     runs = _runs(DURATION_S)
     tasks = plan_tasks(runs)
-    task_bytes = sum(len(pickle.dumps(t)) for t in tasks) / len(tasks)
-    print(f'sweep: {len(runs)} runs of {DURATION_S:g} s in {len(tasks)} tasks; a task pickles to '
-          f'{task_bytes / 1e3:.1f} kB, its result to ~{len(pickle.dumps(_timed(runs[:1], InProcessExecutor())[1])) * 9 / 1e3:.1f} kB')
     local = InProcessExecutor()
     _timed(_runs(0.01)[:2], local)   # compile / load the numba cache
     in_wall, reference = _timed(runs, local)
-    in_rate = len(runs) / in_wall
+    task_bytes = sum(len(pickle.dumps(t)) for t in tasks) / len(tasks)
+    result_bytes = len(pickle.dumps(reference[:len(tasks[0].runs)]))
+    print(f'sweep: {len(runs)} runs of {DURATION_S:g} s in {len(tasks)} tasks; a task pickles to '
+          f'{task_bytes / 1e3:.1f} kB, its result to {result_bytes / 1e3:.2f} kB')
     in_overhead = _task_overhead(local)
-    print(f'in-process: {in_wall:.2f} s, {in_rate:.2f} runs/s ({in_wall / len(tasks):.2f} s per '
-          f'task); per-task floor {in_overhead * 1e3:.1f} ms')
+    print(f'in-process: {in_wall:.2f} s, {len(runs) / in_wall:.2f} runs/s '
+          f'({in_wall / len(tasks):.2f} s per task); per-task floor {in_overhead * 1e3:.1f} ms; '
+          f'load average {os.getloadavg()[0]:.1f}')
     for workers in (1, 2):
         start = time.perf_counter()
         with dask_executor(workers=workers) as executor:
@@ -69,8 +70,12 @@ def main() -> None:
         same = outcomes == reference
         print(f'local cluster, {workers} worker(s): start {started:.1f} s, warm-up {warm:.1f} s; '
               f'sweep {wall:.2f} s, {len(runs) / wall:.2f} runs/s = {in_wall / wall:.2f}x '
-              f'in-process; per-task floor {overhead * 1e3:.1f} ms; results identical: {same}')
-    print(f'load average (1 min) at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores')
+              f'in-process; per-task floor {overhead * 1e3:.1f} ms; results identical: {same}; '
+              f'load average {os.getloadavg()[0]:.1f}')
+    # The machine's load drifts: the baseline again, after the clusters.
+    again, _ = _timed(runs, local)
+    print(f'in-process again: {again:.2f} s, {len(runs) / again:.2f} runs/s; load average (1 min) '
+          f'{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores')
 
 
 def _warm() -> None:
