@@ -12,7 +12,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
     ],
-    package_data={package_name: ['presets/*.yaml', 'study/data/*.csv']},
+    package_data={package_name: ['presets/*.yaml', 'presets/noise/*.yaml', 'study/data/*.csv']},
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='pneu-twin developers',

@@ -148,7 +148,9 @@ def test_command_in_process_imports_no_dask_and_writes_its_files(noise_file, tmp
     (['--duration', '-1'], '--duration -1.0 is outside the allowed range (0, 3600] s'),
     (['--band', '1.5'], '--band 1.5 is outside the allowed range (0, 1)'),
     (['--outer', 'L4'], 'L4 holds at most 3 noise factors'),
-    (['--noise', 'no-such-noise'], '--noise no-such-noise: cannot read a noise file'),
+    (['--noise', 'no-such-noise'], '--noise no-such-noise: no such noise file or preset (presets: default)'),
+    (['--noise', '/no/such.yaml'], '--noise /no/such.yaml: cannot read a noise file'),
+    (['--params', 'no-such'], "--params: preset 'no-such' does not exist"),
 ])
 def test_bad_input_gives_one_line_and_status_2(args, message, tmp_path):
     done = pneu('robust', '--out', str(tmp_path / 'x'), *args, timeout=120)

@@ -2,7 +2,7 @@
 
 Every trial of the inner array (the four sizes of Table II, L9 as the paper) runs
 under every condition of the outer array (noise factors from --noise: load mass,
-supply pressure, friction scale, move length; default presets/noise-default.yaml),
+supply pressure, friction scale, move length; default presets/noise/default.yaml),
 offline, each run a 0 -> move step analysed as `pneu simulate` does (settling time
 of X, --band).  Then smaller-is-better S/N over the outer runs, mean and spread,
 response tables, ANOVA of S/N and of the mean, the robust optimum (highest S/N),
@@ -19,7 +19,8 @@ DIR/tasks: rerun with the same --out to resume.  Writes DIR/robust.json and
 DIR/report.md; prints the report (or the JSON with --json); progress on stderr.
 With --graph every run goes through the composed ROS graph in lock-step sim time
 instead (recorded to DIR/graph, analysed from its bag; --workers N runs N graphs at
-once); lock-step graph runs equal the offline ones, so the numbers do too.
+once); lock-step graph runs equal the offline ones (positions to the bit, settling
+instants to the nanosecond).
 Exit status 1 if the engine failed, 2 for bad options.
 """
 from __future__ import annotations
@@ -37,8 +38,9 @@ DEFAULT_OUT = Path('out/robust')
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--params', default='paper', metavar='FILE',
                         help="base parameters: preset name or YAML file (default 'paper')")
-    parser.add_argument('--noise', default='noise-default', metavar='FILE',
-                        help='noise factors: preset name or YAML file (default noise-default)')
+    parser.add_argument('--noise', default='default', metavar='FILE',
+                        help='noise factors: preset name (presets/noise/NAME.yaml) or YAML '
+                             'file (default: default)')
     parser.add_argument('--inner', default='L9', metavar='L9', help='inner array (L9)')
     parser.add_argument('--outer', default='L9', metavar='L4|L8|L9',
                         help='outer array of the noise factors (default L9)')
@@ -137,7 +139,9 @@ def run(args: argparse.Namespace) -> int:
     config = _config(args)
     try:
         plan = plan_study(config)
-    except (ParameterError, NoiseError) as error:
+    except ParameterError as error:
+        raise UsageError(f'--params: {error}') from None
+    except NoiseError as error:
         raise UsageError(str(error)) from None
     bars = _Bars()
     executor = _executor(args)

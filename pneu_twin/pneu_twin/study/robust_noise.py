@@ -1,6 +1,7 @@
 """Noise factors of the robust-design study and the outer arrays they are laid on.
 
-A noise file (YAML, default ``presets/noise-default.yaml``) lists each noise factor
+A noise file (YAML; a name such as ``default`` is ``presets/noise/NAME.yaml``, kept
+apart from the parameter presets) lists each noise factor
 with its levels::
 
     factors:
@@ -49,7 +50,8 @@ OUTER_ARRAYS: dict[str, tuple[str, int, int]] = {
     'L4': ('L4(2^3)', 2, 3), 'L8': ('L8(2^7)', 2, 7), 'L9': ('L9(3^4)', 3, 4)}
 """Outer array name -> (pyDOE3 name, levels per factor, columns)."""
 
-DEFAULT_NOISE = 'noise-default'
+DEFAULT_NOISE = 'default'
+NOISE_DIR = PRESET_DIR / 'noise'
 
 
 class NoiseError(ValueError):
@@ -112,13 +114,16 @@ def _number(text_path: str, name: str, index: int, value: Any) -> float:
 
 
 def load_noise(source: str | Path = DEFAULT_NOISE) -> NoiseSpec:
-    """Read a noise file: a preset name (``noise-default``) or a YAML path.
+    """Read a noise file: a preset name (``default``: ``presets/noise/default.yaml``) or a path.
 
     :raises NoiseError: missing or unreadable file, unknown factor, bad level.
     """
     path = Path(source)
     if not path.suffix and not path.exists():
-        path = PRESET_DIR / f'{source}.yaml'
+        path = NOISE_DIR / f'{source}.yaml'
+        if not path.is_file():
+            names = ', '.join(sorted(p.stem for p in NOISE_DIR.glob('*.yaml')))
+            raise NoiseError(f'--noise {source}: no such noise file or preset (presets: {names})')
     where = str(path)
     try:
         data = yaml.safe_load(path.read_text(encoding='utf-8'))
