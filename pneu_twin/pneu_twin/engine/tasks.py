@@ -21,9 +21,11 @@ TASK_SCHEMA = 1
 """Version of the task hash and the stored result layout; bump when either changes."""
 
 DEFAULT_BATCH_SIZE = 9
-"""Runs per task.  A 5 s run costs ~0.1-0.3 s of CPU, so a task of 9 runs is ~1-3 s:
-long enough that scheduling and pickling (~ms per task) are noise, short enough that
-a lost worker costs little and an L9 x L9 sweep still spreads over a few workers."""
+"""Runs per task.  With exact friction a 5 s run costs ~40 ms of CPU, so a task of 9
+runs is ~0.4 s: long enough that a task's cost on a cluster (scheduling, a 6.5 kB
+task and a 0.5 kB result pickled, ~11-15 ms measured) stays a few per cent, short
+enough that a lost worker costs little and an L9 x L9 sweep (9 tasks) still spreads
+over several workers (``benchmarks/bench_robust.py``)."""
 
 
 @dataclass(frozen=True)
