@@ -158,3 +158,29 @@ def test_bad_input_gives_one_line_and_status_2(args, message, tmp_path):
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], done.stderr
     assert not (tmp_path / 'x').exists()
+
+
+def test_factorial_check_through_the_engine_equals_a_direct_batch():
+    """`pneu doe`'s factorial check now runs on the engine: the same 81 settling times
+    as one direct simulate_batch call analysed here."""
+    import itertools
+
+    from pneu_twin.analysis import analyse_run
+    from pneu_twin.model.closed_loop import StepScenario, simulate_batch
+    from pneu_twin.model.params import load_params
+    from pneu_twin.model.sizes import sized_params
+    from pneu_twin.study.doe_checks import factorial_check
+    from pneu_twin.study.doe_runner import Scenario
+
+    base = load_params('paper')
+    scenario = Scenario(0.02, DURATION_S)
+    check = factorial_check(base, PAPER_OPTIMUM, scenario)
+    levels = list(itertools.product((1, 2, 3), repeat=4))
+    direct = simulate_batch([sized_params(base, c) for c in levels],
+                            StepScenario(scenario.setpoint_m, scenario.duration_s))
+    settling = [analyse_run(r.run()).steps[0].total.settling_time_s for r in direct]
+    assert check.not_settled == sum(s is None for s in settling)
+    assert 0 < check.not_settled < 81
+    best = min((s, c) for s, c in zip(settling, levels) if s is not None)
+    assert (check.true_optimum_settling_time_s, check.true_optimum_levels) == best
+    assert check.l9_optimum_settling_time_s == settling[levels.index(PAPER_OPTIMUM)]

@@ -17,7 +17,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-TASK_SCHEMA = 1
+TASK_SCHEMA = 2
 """Version of the task hash and the stored result layout; bump when either changes."""
 
 DEFAULT_BATCH_SIZE = 9
@@ -36,16 +36,18 @@ class RunSpec:
     :param setpoint_m: total setpoint X after the step [m].
     :param duration_s: simulated time [s]; a run that does not settle is censored here.
     :param band: settling band, fraction of the step, in (0, 1).
+    :param period_s: control period [s] (the plant node's default, 1 ms).
     """
 
     params: Mapping[str, Any] = field(repr=False)
     setpoint_m: float = 0.1
     duration_s: float = 5.0
     band: float = 0.02
+    period_s: float = 1e-3
 
     def key(self) -> list[Any]:
         """The run's inputs as plain data, for the task hash."""
-        return [self.params, self.setpoint_m, self.duration_s, self.band]
+        return [self.params, self.setpoint_m, self.duration_s, self.band, self.period_s]
 
 
 @dataclass(frozen=True)
@@ -126,7 +128,7 @@ def code_fingerprint() -> str:
 
 
 def plan_tasks(runs: Sequence[RunSpec], batch_size: int = DEFAULT_BATCH_SIZE) -> list[Task]:
-    """Group runs into tasks: same scenario (setpoint, duration), run order, <= batch_size.
+    """Group runs into tasks: same scenario (setpoint, duration, period), run order, <= batch_size.
 
     The plan depends only on the runs and ``batch_size``, never on the executor, so
     every engine computes the same batches.
@@ -137,9 +139,9 @@ def plan_tasks(runs: Sequence[RunSpec], batch_size: int = DEFAULT_BATCH_SIZE) ->
     """
     if batch_size < 1:
         raise ValueError(f'batch_size = {batch_size!r} must be at least 1')
-    groups: dict[tuple[float, float], list[int]] = {}
+    groups: dict[tuple[float, float, float], list[int]] = {}
     for index, run in enumerate(runs):
-        groups.setdefault((run.setpoint_m, run.duration_s), []).append(index)
+        groups.setdefault((run.setpoint_m, run.duration_s, run.period_s), []).append(index)
     fingerprint = code_fingerprint()
     tasks: list[Task] = []
     for indices in groups.values():
@@ -166,7 +168,7 @@ def run_task(task: Task) -> list[RunOutcome]:
     first = task.runs[0]
     scenario = StepScenario(setpoint_m=first.setpoint_m, duration_s=first.duration_s)
     results = simulate_batch([params_from_dict(json.loads(json.dumps(run.params)))
-                              for run in task.runs], scenario)
+                              for run in task.runs], scenario, period_s=first.period_s)
     outcomes = []
     for run, result in zip(task.runs, results):
         settling = analyse_run(result.run(), band=run.band).steps[0].total.settling_time_s

@@ -158,23 +158,26 @@ def compare_with_offline(folder: Path, trials: Sequence[TrialResult],
     return out
 
 
-def factorial_check(base, l9_optimum: Sequence[int], scenario: Scenario) -> FactorialCheck:
+def factorial_check(base, l9_optimum: Sequence[int], scenario: Scenario,
+                    executor=None) -> FactorialCheck:
     """Simulate all 81 size combinations offline and rank the L9 optimum among them.
 
     :param base: the base ``PlantParams`` the sizes are applied to.
     :param l9_optimum: the levels the Taguchi analysis chose.
+    :param executor: where the 81 runs go (:mod:`pneu_twin.engine.executors`; a Dask
+        executor spreads them over a cluster); None: in this process.
     """
     import time
 
-    from ..model.closed_loop import StepScenario, simulate_batch
+    from ..engine import InProcessExecutor, RunSpec, run_sweep
     from ..model.sizes import sized_params
 
     start = time.monotonic()
     levels = list(itertools.product((1, 2, 3), repeat=4))
-    results = simulate_batch([sized_params(base, combo) for combo in levels],
-                             StepScenario(scenario.setpoint_m, scenario.duration_s),
-                             period_s=scenario.period_s)
-    settling = {combo: _settling(result) for combo, result in zip(levels, results)}
+    runs = [RunSpec(sized_params(base, combo).to_dict(), scenario.setpoint_m, scenario.duration_s,
+                    period_s=scenario.period_s) for combo in levels]
+    outcomes = run_sweep(runs, executor if executor is not None else InProcessExecutor())
+    settling = {combo: outcome.settling_time_s for combo, outcome in zip(levels, outcomes)}
     keys = {combo: _response_key(value, scenario.duration_s) for combo, value in settling.items()}
     ranked = sorted(levels, key=keys.__getitem__)
     best = ranked[0]
