@@ -184,3 +184,16 @@ def test_factorial_check_through_the_engine_equals_a_direct_batch():
     best = min((s, c) for s, c in zip(settling, levels) if s is not None)
     assert (check.true_optimum_settling_time_s, check.true_optimum_levels) == best
     assert check.l9_optimum_settling_time_s == settling[levels.index(PAPER_OPTIMUM)]
+
+
+def test_a_worker_with_other_model_code_refuses_the_task(config):
+    import dataclasses
+
+    from pneu_twin.engine.tasks import run_task
+
+    plan = plan_study(config)
+    task = plan_tasks(plan.runs_at([1, 1, 1, 1], 'trial-1', config))[0]
+    stale = dataclasses.replace(task, fingerprint='0' * 64)
+    assert stale.digest != task.digest   # the code is part of the resume key
+    with pytest.raises(RuntimeError, match='other model code than the client'):
+        run_task(stale)
