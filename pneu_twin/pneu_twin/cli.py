@@ -26,6 +26,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     'calibrate': ('calibrate', 'fit free parameters to reference data'),
     'doe': ('doe', 'the L9 study through the graph'),
     'fidelity': ('fidelity', 'the twin beside the paper: readings of Table I-II against Table IV'),
+    'robust': ('robust', 'robust design: the L9 of the sizes under an outer array of noise'),
 }
 
 
