@@ -32,6 +32,25 @@ def wait_until(condition, timeout_s: float, step_s: float = 0.05) -> bool:
     return condition()
 
 
+def topics_in_partial_bag(bag) -> set[str]:
+    """Topics with at least one message in a bag still being written (read up to the
+    last complete chunk, with the independent `mcap` reader)."""
+    from mcap.records import Channel, Message
+    from mcap.stream_reader import StreamReader
+    channels: dict[int, str] = {}
+    topics: set[str] = set()
+    try:
+        with open(bag, 'rb') as stream:
+            for record in StreamReader(stream, skip_magic=False).records:
+                if isinstance(record, Channel):
+                    channels[record.id] = record.topic
+                elif isinstance(record, Message):
+                    topics.add(channels.get(record.channel_id, '?'))
+    except Exception:   # the end of a file still being written: what was read counts
+        pass
+    return topics
+
+
 @pytest.mark.parametrize('signum', [signal.SIGKILL, signal.SIGHUP], ids=['SIGKILL', 'SIGHUP'])
 def test_nodes_end_with_their_launcher(tmp_path, signum):
     bag = tmp_path / 'orphan.mcap'
@@ -43,10 +62,11 @@ def test_nodes_end_with_their_launcher(tmp_path, signum):
                                and launch.saw('recording to'), 90.0), launch.output()[-4000:]
         nodes = node_pids(launch.proc.pid)
         assert len(nodes) == NODES, (nodes, launch.output()[-3000:])
-        # the recorder has flushed a chunk of states (every 0.5 s) before the launcher goes
-        assert wait_until(lambda: bag.exists() and bag.stat().st_size > 0, 30.0)
-        first_size = bag.stat().st_size
-        assert wait_until(lambda: bag.stat().st_size > first_size, 30.0)
+        # the recorder has flushed chunks holding states (every 0.5 s) before the launcher
+        # goes; it matches the plant's writers only once discovery found them (0.1-3 s)
+        assert wait_until(lambda: bag.exists() and
+                          {'/pneu/a/state', '/pneu/b/state'} <= topics_in_partial_bag(bag),
+                          30.0, step_s=0.2), launch.output()[-3000:]
         launch.proc.send_signal(signum)
         t0 = time.monotonic()
         gone = wait_until(lambda: not any(alive(pid) for pid in nodes), GONE_WITHIN_S)
