@@ -102,7 +102,7 @@ class LatchedSetpoint:
         return abs(sum(self._echo.values()) - self.position_m) <= SUM_TOLERANCE_M * max(
             1.0, abs(self.position_m))
 
-    def wait_applied(self, timeout_s: float, readers_s: float = 2.0) -> Delivery:
+    def wait_applied(self, timeout_s: float, readers_s: float = 3.0) -> Delivery:
         """Wait until the splitter has applied the setpoint, then give other readers a moment.
 
         :param timeout_s: how long to wait for the splitter's echo [s].
@@ -122,11 +122,13 @@ class LatchedSetpoint:
         acknowledged = self._settle_readers(readers_s)
         return Delivery(True, splitters, time.monotonic() - start, acknowledged)
 
-    def _settle_readers(self, budget_s: float, settle_s: float = 0.3) -> bool:
+    def _settle_readers(self, budget_s: float, settle_s: float = 1.0) -> bool:
         """Wait (within ``budget_s``) for the reader count to settle and all to acknowledge.
 
         A splitter and a recorder are discovered at different moments: leaving after
         the first reader would leave a late-discovered recorder without the setpoint.
+        One second without a new reader: Fast DDS's repeated initial announcements
+        come every 0.1 s, so a loaded machine gets several chances to match.
         """
         from rclpy.duration import Duration
         deadline = time.monotonic() + budget_s
