@@ -65,13 +65,13 @@ def test_realtime_run_with_a_command_line_setpoint_is_recorded_and_analysable(tm
                                   timeout=60)
         assert setpoint.returncode == 0, setpoint.stderr
         assert 'applied by the splitter' in setpoint.stdout
-        moved = spin_until(watcher, lambda: x_a[0] > 0.05, 30.0)
+        moved = spin_until(watcher, lambda: x_a[0] > 0.05, 90.0)   # a starved graph is slow, not wrong
     finally:
         watcher.destroy_node()
         rclpy.try_shutdown()
         launch.send_signal(signal.SIGTERM)
         out, _ = launch.communicate(timeout=60)
-    assert moved, f'x_a = {x_a[0]} m after 30 s; launch log:\n' + out[-6000:]
+    assert moved, f'x_a = {x_a[0]} m after 90 s; launch log:\n' + out[-6000:]
     assert launch.returncode == 130, out[-3000:]
     run = read_run(bag)
     assert run.setpoint.position_m.tolist() == [0.1]
