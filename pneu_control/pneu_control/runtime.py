@@ -14,11 +14,26 @@ started without them (``SignalHandlerOptions.NO``) and :class:`StopSignals` turn
 the first SIGINT or SIGTERM into a request that the spin loop sees between
 callbacks; the node is then destroyed and the context shut down in that order.  A
 second signal raises KeyboardInterrupt (stop now).
+
+A stop that hangs: destroying the node and shutting the context down take
+milliseconds, but a thread stuck inside C code (an rmw call, an executor's wait) runs
+no Python signal handler, so neither the stop request nor the launcher's SIGTERM would
+ever be seen and the launcher would have to SIGKILL the node.  The signal's wake-up
+byte is therefore also read by a watchdog thread, which does not depend on the main
+thread: if the process is still alive :data:`STOP_DEADLINE_S` after the first stop
+signal it prints one line and every thread's stack (so the log says where it hung)
+and ends the process with :data:`STOP_HUNG_EXIT`.  By then the node has done its job
+(a controller's last command is sent): the launcher reports the status as a warning,
+not as a failed run.
 """
 from __future__ import annotations
 
+import faulthandler
+import os
 import signal
+import socket
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -32,14 +47,82 @@ from pneu_control.graph_guard import CONFLICT_EXIT
 from pneu_control.qos import spin
 
 
+# A clean stop takes well under a second even on a loaded 2-core machine; the launcher
+# escalates to SIGTERM after 5 s (pneu_twin.launcher.GRACE_S), so the watchdog acts first.
+STOP_DEADLINE_S = 4.0
+# Exit status of a node whose clean-up hung after a stop request (see the module doc).
+STOP_HUNG_EXIT = 4
+
+
+class StopWatchdog:
+    """Ends this process if it is still alive ``deadline_s`` after a stop signal.
+
+    Reads the signal wake-up fd (:func:`signal.set_wakeup_fd`), which the interpreter
+    writes from its C-level handler, so it sees the signal even while the main thread
+    is stuck in C code and runs no Python handler.
+
+    :param name: the node's name for the one-line report.
+    :param deadline_s: time from the first stop signal to the forced exit [s].
+    """
+
+    def __init__(self, name: str, deadline_s: float = STOP_DEADLINE_S,
+                 signals: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM)) -> None:
+        self.name = name
+        self.deadline_s = deadline_s
+        self._signals = set(signals)
+        self._lock = threading.Lock()
+        self._armed = False
+        self._read, write = socket.socketpair()
+        write.setblocking(False)
+        self._write = write
+        self._previous_fd = signal.set_wakeup_fd(write.fileno(), warn_on_full_buffer=False)
+        threading.Thread(target=self._watch, name='stop-watchdog', daemon=True).start()
+
+    def _watch(self) -> None:
+        while True:
+            try:
+                data = self._read.recv(64)
+            except OSError:
+                return
+            if not data:
+                return
+            if self._signals.intersection(data):
+                self.arm()
+
+    def arm(self) -> None:
+        """Start the deadline now (at a stop signal, or when clean-up begins); idempotent."""
+        with self._lock:
+            if self._armed:
+                return
+            self._armed = True
+        threading.Thread(target=self._expire, name='stop-deadline', daemon=True).start()
+
+    def _expire(self) -> None:
+        threading.Event().wait(self.deadline_s)
+        print(f'{self.name}: warning: still not stopped {self.deadline_s:g} s after the stop '
+              'began (stuck in ROS clean-up); ending without it. Stacks:',
+              file=sys.__stderr__, flush=True)
+        faulthandler.dump_traceback(file=sys.__stderr__, all_threads=True)
+        os._exit(STOP_HUNG_EXIT)
+
+    def close(self) -> None:
+        signal.set_wakeup_fd(self._previous_fd)
+        self._write.close()
+        self._read.close()
+
+
 class StopSignals:
-    """SIGINT and SIGTERM as a request to stop (:meth:`done`), checked by the spin loop."""
+    """SIGINT and SIGTERM as a request to stop (:meth:`done`), checked by the spin loop.
+
+    :param name: the node's name; with it a :class:`StopWatchdog` guards the stop.
+    """
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
-    def __init__(self) -> None:
+    def __init__(self, name: str | None = None) -> None:
         self.signum: int | None = None
         self._previous = {s: signal.signal(s, self._handle) for s in self.SIGNALS}
+        self._watchdog = None if name is None else StopWatchdog(name, signals=self.SIGNALS)
 
     def _handle(self, signum: int, frame: Any) -> None:
         del frame
@@ -50,7 +133,13 @@ class StopSignals:
     def done(self) -> bool:
         return self.signum is not None
 
+    def cleanup_started(self) -> None:
+        """The node is being destroyed: from now on a hang ends the process (watchdog)."""
+        if self._watchdog is not None:
+            self._watchdog.arm()
+
     def restore(self) -> None:
+        """Put the previous handlers back; the watchdog stays armed until the process ends."""
         for signum, handler in self._previous.items():
             signal.signal(signum, handler)
 
@@ -65,16 +154,19 @@ class AnyDone:
         return any(t.done() for t in self._things)
 
 
-def init(args: Sequence[str] | None = None) -> StopSignals:
-    """``rclpy.init`` without rclpy's signal handlers; returns this process's stop request."""
+def init(args: Sequence[str] | None = None, name: str | None = None) -> StopSignals:
+    """``rclpy.init`` without rclpy's signal handlers; returns this process's stop request.
+
+    :param name: the node's name: arms a :class:`StopWatchdog` for its stop.
+    """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    return StopSignals()
+    return StopSignals(name)
 
 
 def run_node(name: str, make_node: Callable[[], Node],
              args: Sequence[str] | None = None) -> int:
     """Run one node until a stop signal or shutdown; returns the process exit status."""
-    stop = init(args)
+    stop = init(args, name)
     try:
         node = make_node()
     except InvalidParameterValueException as error:
@@ -88,6 +180,7 @@ def run_node(name: str, make_node: Callable[[], Node],
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        stop.cleanup_started()
         node.destroy_node()
         rclpy.try_shutdown()
         stop.restore()

@@ -27,6 +27,7 @@ from pneu_twin.setpoint_client import LatchedSetpoint  # noqa: F401  (re-export)
 
 GRACE_S = 5.0
 KILL_WAIT_S = 2.0
+STACK_DUMP_WAIT_S = 1.0   # for a stuck node's faulthandler output to reach its log
 
 
 @dataclass(frozen=True)
@@ -250,6 +251,9 @@ class Launcher:
             while any(n.returncode is None for n in running) and time.monotonic() < deadline:
                 time.sleep(0.02)
             stragglers = [n for n in running if n.returncode is None]
+            if sig == signal.SIGKILL and stragglers:
+                self._dump_stacks(stragglers)
+                stragglers = [n for n in stragglers if n.returncode is None]
             for node in stragglers:
                 self._say(f'{node.name} did not stop; sending {sig.name}')
                 node.signal(sig)
@@ -265,6 +269,16 @@ class Launcher:
                 os.close(fd)
             self._lifeline = None
         return {n.name: n.returncode for n in self.nodes.values()}
+
+    def _dump_stacks(self, nodes: list[NodeProcess]) -> None:
+        """Have stuck nodes print their threads' stacks (into their logs) before SIGKILL."""
+        from pneu_twin.lifeline import STACK_DUMP_SIGNAL
+        for node in nodes:
+            self._say(f'{node.name} did not stop; its stacks follow')
+            node.signal(STACK_DUMP_SIGNAL)
+        deadline = time.monotonic() + STACK_DUMP_WAIT_S
+        while time.monotonic() < deadline and any(n.returncode is None for n in nodes):
+            time.sleep(0.05)
 
     def _say(self, text: str) -> None:
         if self.out is not None:

@@ -22,6 +22,10 @@ cross-talks with the next run.  Two mechanisms, from the environment the launche
   now").  After setting it the parent pid is compared with ``PNEU_LIFELINE_PID``,
   closing the race of a launcher that died before the call.
 
+A node that does not stop when asked is sent ``SIGUSR1`` (``STACK_DUMP_SIGNAL``)
+before it is killed: :mod:`faulthandler` then prints the stack of every thread, so the
+log says where it was stuck.
+
 A Ctrl-C that lands before the node has installed its own handling (during its
 imports) ends it with status 130 and no traceback.
 
@@ -32,6 +36,7 @@ error are therefore wrapped so that a broken pipe sends the rest to /dev/null.
 from __future__ import annotations
 
 import ctypes
+import faulthandler
 import os
 import runpy
 import signal
@@ -43,6 +48,7 @@ FD_ENV = 'PNEU_LIFELINE_FD'
 PID_ENV = 'PNEU_LIFELINE_PID'
 PDEATHSIG_ENV = 'PNEU_LIFELINE_PDEATHSIG'
 PR_SET_PDEATHSIG = 1     # <linux/prctl.h>
+STACK_DUMP_SIGNAL = signal.SIGUSR1
 
 
 class BrokenPipeSafe:
@@ -101,6 +107,10 @@ def install() -> None:
     """Set up the lifeline from the environment (a no-op without a launcher's variables)."""
     sys.stdout = BrokenPipeSafe(sys.stdout)
     sys.stderr = BrokenPipeSafe(sys.stderr)
+    # a node that does not stop gets SIGUSR1 from the launcher before SIGKILL: the
+    # kernel-level handler prints every thread's stack even when the main thread is
+    # stuck inside C code (where Python signal handlers never run)
+    faulthandler.register(STACK_DUMP_SIGNAL, file=sys.__stderr__, all_threads=True)
     parent = int(os.environ.pop(PID_ENV, '0') or 0)
     fd_text = os.environ.pop(FD_ENV, '')
     kernel = os.environ.pop(PDEATHSIG_ENV, '') == '1' and set_parent_death_signal()

@@ -538,7 +538,7 @@ class PlantNode(Node):
 def main(args=None) -> int:
     # without rclpy's signal handlers: they shut the context down under a running timer,
     # whose publish then fails with FATAL "publisher's context is invalid" (runtime.py)
-    stop = init(args)
+    stop = init(args, 'plant')
     try:
         node = PlantNode()
     except (InvalidParameterValueException, StartupError) as error:
@@ -554,6 +554,7 @@ def main(args=None) -> int:
         pass
     finally:
         print(f'[pneu_plant] {node.summary()}', file=sys.stderr, flush=True)
+        stop.cleanup_started()
         node.destroy_node()
         rclpy.try_shutdown()
         stop.restore()

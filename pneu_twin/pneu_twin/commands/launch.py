@@ -114,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
     from pneu_twin.launcher import Launcher, LatchedSetpoint, graph_for_params
     from pneu_twin.model.params import ParameterError, load_params
     from pneu_twin.commands.setpoint import check_setpoint
+    from pneu_control.runtime import STOP_HUNG_EXIT
 
     try:
         params = load_params(args.params)
@@ -168,7 +169,7 @@ def run(args: argparse.Namespace) -> int:
             for node in launcher.died():
                 print(f'[launch] {node.name} died (exit status {node.returncode})', flush=True)
             status = 1
-        elif launcher['plant'].returncode != 0:
+        elif launcher['plant'].returncode not in (0, STOP_HUNG_EXIT):
             print(f"[launch] plant exited with status {launcher['plant'].returncode}", flush=True)
             status = 1
         else:
@@ -191,7 +192,13 @@ def run(args: argparse.Namespace) -> int:
         if conflict:
             print(conflict, flush=True)
             return 1
-    bad = {name: rc for name, rc in codes.items() if rc not in (0, None) and status < 128}
+    for name, rc in codes.items():
+        if rc == STOP_HUNG_EXIT:
+            # its work was done when it was asked to stop; only its ROS clean-up hung
+            print(f'[launch] warning: {name} hung in its ROS clean-up after the stop and ended '
+                  'without it (its stacks are in the log above)', flush=True)
+    bad = {name: rc for name, rc in codes.items()
+           if rc not in (0, None, STOP_HUNG_EXIT) and status < 128}
     if bad and status == 0:
         print(f'[launch] nodes exited with errors: {bad}', flush=True)
         status = 1
