@@ -131,6 +131,136 @@ def _position_before(t_s: np.ndarray, y_m: np.ndarray, t_step_s: float) -> float
     return float(y_m[index])
 
 
+def total_series(a_t_s: np.ndarray, a_m: np.ndarray, b_t_s: np.ndarray, b_m: np.ndarray,
+                 gaps_b: list[tuple[float, float]]) -> tuple[np.ndarray, np.ndarray]:
+    """X = x_a + x_b on A's time base (as :meth:`Run.total_position_m`), without A's
+    samples inside a gap of B (X there would be B interpolated: not data).
+
+    :returns: (t [s], X [m]).
+    """
+    if len(a_t_s) == len(b_t_s) and np.array_equal(a_t_s, b_t_s):
+        t_total, x_total = a_t_s, a_m + b_m
+    else:
+        t_total, x_total = a_t_s, a_m + np.interp(a_t_s, b_t_s, b_m)
+    if gaps_b:
+        inside = np.zeros(len(t_total), dtype=bool)
+        for g0, g1 in gaps_b:
+            inside |= (t_total > g0) & (t_total < g1)
+        t_total, x_total = t_total[~inside], x_total[~inside]
+    return t_total, x_total
+
+
+@dataclass(frozen=True)
+class StepContext:
+    """What every step of a run needs to know about the whole run.
+
+    :param first_sample_s: the run's first state [s].
+    :param last_sample_s: its last state [s].
+    :param setpoint_a: A's setpoint events; :param setpoint_b: B's.
+    :param band: settling band, fraction of the step's size.
+    """
+
+    first_sample_s: float
+    last_sample_s: float
+    setpoint_a: SetpointEvents
+    setpoint_b: SetpointEvents
+    band: float
+
+    @property
+    def origin_s(self) -> float:
+        """Subtracted from times shown: the first state of a wall-clock run, else 0."""
+        return self.first_sample_s if self.first_sample_s > EPOCH_LIKE_S else 0.0
+
+
+@dataclass(frozen=True)
+class StepParts:
+    """A step analysed except for the warnings that depend on the whole run (the gap
+    lines, which quote the run's sample period, and the recorder's losses), which
+    :meth:`assemble` puts in their place."""
+
+    step: StepAnalysis
+    before: tuple[str, ...]
+    after: tuple[str, ...]
+
+    def assemble(self, gap_lines: list[str], run_warnings: list[str]) -> StepAnalysis:
+        return replace(self.step, warnings=(*self.before, *gap_lines, *run_warnings,
+                                            *self.after))
+
+
+def step_gap_lines(t_step_s: float, t_end_s: float, gaps: dict[str, list[tuple[float, float]]],
+                   periods: dict[str, float | None], origin_s: float) -> list[str]:
+    """The gap warnings of one step, A's then B's (see :func:`.integrity.gap_warning`)."""
+    lines = []
+    for axis in ('a', 'b'):
+        period = periods[axis]
+        line = gap_warning(axis.upper(), gaps[axis], period, t_step_s, t_end_s, origin_s) \
+            if period is not None else None
+        if line:
+            lines.append(line)
+    return lines
+
+
+def step_bounds(changes: SetpointEvents, k: int, context: StepContext) -> tuple[float, float, bool]:
+    """(start [s], end [s], is the last step) of step ``k``: from the change (or the first
+    sample, if later) to the next change, or to the last sample."""
+    t_step = max(float(changes.t_s[k]), context.first_sample_s)
+    last_step = k + 1 == len(changes.t_s)
+    t_end = context.last_sample_s if last_step else float(changes.t_s[k + 1])
+    return t_step, t_end, last_step
+
+
+def analyse_step(changes: SetpointEvents, k: int, context: StepContext,
+                 responses: dict[str, tuple[np.ndarray, np.ndarray]],
+                 gaps: dict[str, list[tuple[float, float]]]) -> StepParts:
+    """Analyse step ``k`` of ``changes`` for X, A and B.
+
+    The arrays of ``responses`` (``'total'``, ``'a'``, ``'b'``: times [s], positions [m])
+    may be the whole run's or any stretch of it that holds the step's samples, the last
+    sample before it and, for each axis, the first sample after it; ``gaps`` (the same
+    keys) must hold at least every gap overlapping the step, in the run's order.
+    """
+    t_change, setpoint = float(changes.t_s[k]), float(changes.position_m[k])
+    t_step, t_end, last_step = step_bounds(changes, k, context)
+    origin = context.origin_s
+    # The step's samples: from its instant up to the next step (excluded), or all
+    # that remain for the last one; axis setpoints in force at that end.
+    lookup = np.inf if last_step else t_end
+    setpoints = {'total': setpoint, 'a': _in_force(context.setpoint_a, lookup),
+                 'b': _in_force(context.setpoint_b, lookup)}
+    before: list[str] = []
+    if t_end <= t_step:
+        before.append(f'the step ends (t = {t_end - origin:.3f} s, the last state) '
+                      f'before it starts (t = {t_step - origin:.3f} s): no state after '
+                      'the setpoint change, nothing to analyse')
+    after, suspect = setpoint_warnings(setpoint, t_change, lookup,
+                                       context.setpoint_a, context.setpoint_b,
+                                       setpoints['a'], setpoints['b'], origin)
+    figures = {}
+    for name, (t, y) in responses.items():
+        if len(t) == 0 or t_end <= t_step:
+            figures[name] = NO_SAMPLES
+            continue
+        window = slice(int(np.searchsorted(t, t_step, side='left')),
+                       int(np.searchsorted(t, t_end, side='right' if last_step else 'left')))
+        figures[name] = step_figures(
+            t[window], y[window], t_step_s=t_step,
+            y_init_m=_position_before(t, y, t_step), setpoint_m=setpoints[name],
+            band=context.band, hold_fraction=DEFAULT_HOLD_FRACTION, gaps_s=gaps[name],
+            t_end_s=t_end)
+        if name in suspect and figures[name].steady_state_error_m is not None:
+            figures[name] = replace(figures[name], steady_state_error_m=None, unknown=(
+                *figures[name].unknown,
+                'steady-state error: its setpoint is not known to be this step\'s'))
+    label = {'total': 'X', 'a': 'A', 'b': 'B'}
+    for name, figure in figures.items():
+        after += [f'{label[name]} {reason}' for reason in figure.unknown]
+    step = StepAnalysis(t_step_s=t_step, t_end_s=t_end, setpoint_m=setpoint,
+                        total=figures['total'], a=figures['a'], b=figures['b'],
+                        setpoint_a_m=setpoints['a'], setpoint_b_m=setpoints['b'],
+                        origin_s=context.first_sample_s)
+    return StepParts(step, tuple(before), tuple(after))
+
+
 def analyse_run(run: Run, band: float = DEFAULT_BAND) -> RunAnalysis:
     """Find every setpoint change of ``run`` and analyse each step for A, B and X.
 
@@ -143,68 +273,22 @@ def analyse_run(run: Run, band: float = DEFAULT_BAND) -> RunAnalysis:
     changes = run.setpoint_changes(MIN_STEP_M)
     period_a, gaps_a = find_gaps(run.a.t_s)
     period_b, gaps_b = find_gaps(run.b.t_s)
-    t_total, x_total = run.total_position_m()
-    if gaps_b:
-        # X at A's samples inside a gap of B would be B interpolated: not data.
-        inside = np.zeros(len(t_total), dtype=bool)
-        for g0, g1 in gaps_b:
-            inside |= (t_total > g0) & (t_total < g1)
-        t_total, x_total = t_total[~inside], x_total[~inside]
+    t_total, x_total = total_series(run.a.t_s, run.a.position_m, run.b.t_s,
+                                    run.b.position_m, gaps_b)
     gaps = {'total': sorted(gaps_a + gaps_b), 'a': gaps_a, 'b': gaps_b}
+    periods = {'a': period_a, 'b': period_b}
     responses = {'total': (t_total, x_total), 'a': (run.a.t_s, run.a.position_m),
                  'b': (run.b.t_s, run.b.position_m)}
     first_sample = min((float(t[0]) for t, _ in responses.values() if len(t)), default=0.0)
     last_sample = max((float(t[-1]) for t, _ in responses.values() if len(t)), default=0.0)
-    origin = first_sample if first_sample > EPOCH_LIKE_S else 0.0
+    context = StepContext(first_sample, last_sample, run.setpoint_a, run.setpoint_b, band)
     loss_notes, run_warnings = loss_warnings(run.losses)
     steps = []
-    for k, (t_change, setpoint) in enumerate(zip(changes.t_s, changes.position_m)):
-        t_step = max(float(t_change), first_sample)
-        t_end = float(changes.t_s[k + 1]) if k + 1 < len(changes.t_s) else last_sample
-        # The step's samples: from its instant up to the next step (excluded), or all
-        # that remain for the last one; axis setpoints in force at that end.
-        last_step = k + 1 == len(changes.t_s)
-        lookup = np.inf if last_step else t_end
-        setpoints = {'total': float(setpoint), 'a': _in_force(run.setpoint_a, lookup),
-                     'b': _in_force(run.setpoint_b, lookup)}
-        warnings: list[str] = []
-        if t_end <= t_step:
-            warnings.append(f'the step ends (t = {t_end - origin:.3f} s, the last state) '
-                            f'before it starts (t = {t_step - origin:.3f} s): no state after '
-                            'the setpoint change, nothing to analyse')
-        for axis, axis_gaps, period in (('A', gaps_a, period_a), ('B', gaps_b, period_b)):
-            line = gap_warning(axis, axis_gaps, period, t_step, t_end, origin) \
-                if period is not None else None
-            if line:
-                warnings.append(line)
-        warnings += run_warnings
-        sp_lines, suspect = setpoint_warnings(float(setpoint), float(t_change), lookup,
-                                              run.setpoint_a, run.setpoint_b,
-                                              setpoints['a'], setpoints['b'], origin)
-        warnings += sp_lines
-        figures = {}
-        for name, (t, y) in responses.items():
-            if len(t) == 0 or t_end <= t_step:
-                figures[name] = NO_SAMPLES
-                continue
-            window = slice(int(np.searchsorted(t, t_step, side='left')),
-                           int(np.searchsorted(t, t_end, side='right' if last_step else 'left')))
-            figures[name] = step_figures(
-                t[window], y[window], t_step_s=t_step,
-                y_init_m=_position_before(t, y, t_step), setpoint_m=setpoints[name],
-                band=band, hold_fraction=DEFAULT_HOLD_FRACTION, gaps_s=gaps[name],
-                t_end_s=t_end)
-            if name in suspect and figures[name].steady_state_error_m is not None:
-                figures[name] = replace(figures[name], steady_state_error_m=None, unknown=(
-                    *figures[name].unknown,
-                    'steady-state error: its setpoint is not known to be this step\'s'))
-        label = {'total': 'X', 'a': 'A', 'b': 'B'}
-        for name, figure in figures.items():
-            warnings += [f'{label[name]} {reason}' for reason in figure.unknown]
-        steps.append(StepAnalysis(t_step_s=t_step, t_end_s=t_end, setpoint_m=float(setpoint),
-                                  total=figures['total'], a=figures['a'], b=figures['b'],
-                                  setpoint_a_m=setpoints['a'], setpoint_b_m=setpoints['b'],
-                                  warnings=tuple(warnings), origin_s=first_sample))
+    for k in range(len(changes.t_s)):
+        t_step, t_end, _ = step_bounds(changes, k, context)
+        parts = analyse_step(changes, k, context, responses, gaps)
+        steps.append(parts.assemble(
+            step_gap_lines(t_step, t_end, gaps, periods, context.origin_s), run_warnings))
     return RunAnalysis(tuple(steps), band=band, truncated=run.truncated, source=run.source,
                        notes=(*run.notes, *loss_notes), losses=run.losses,
                        origin_s=first_sample)

@@ -157,7 +157,23 @@ def _columns_of_rows(msgtype: str, rows: np.ndarray) -> dict[str, np.ndarray]:
 def _decode_equal_length(msgtype: str, block: bytes, count: int,
                          row_bytes: int) -> dict[str, np.ndarray]:
     """Decode ``count`` payloads of ``row_bytes`` bytes each, concatenated in ``block``."""
-    raw = np.frombuffer(block, dtype=np.uint8).reshape(count, row_bytes)
+    return decode_rows(msgtype, np.frombuffer(block, dtype=np.uint8).reshape(count, row_bytes))
+
+
+def decode_rows(msgtype: str, raw: np.ndarray) -> dict[str, np.ndarray]:
+    """Decode payloads of equal length given as the rows of a uint8 array.
+
+    :param msgtype: one of the keys of :data:`COLUMNS`.
+    :param raw: shape (messages, bytes per message), one payload per row.
+    :returns: the columns, as :func:`decode_columns`.
+    :raises CdrError: on a malformed payload.
+    """
+    _check_type(msgtype)
+    count, row_bytes = raw.shape
+    raw = np.ascontiguousarray(raw)
+    if count == 0:
+        return {name: np.zeros(0, dtype=np.int64 if name.endswith('_ns') else np.float64)
+                for name in COLUMNS[msgtype]}
     if row_bytes < _ENCAPSULATION_HEADER:
         raise CdrError(f'{msgtype}: {row_bytes} bytes, shorter than the encapsulation header')
     if np.any(raw[:, 0] != 0) or np.any(raw[:, 1] > 1):
@@ -176,8 +192,7 @@ def _decode_equal_length(msgtype: str, block: bytes, count: int,
     if np.all(little == little[0]) and np.all(strlens == strlens[0]):
         is_little, strlen = bool(little[0]), int(strlens[0])
         _check_fits(msgtype, strlen, row_bytes)
-        rows = np.frombuffer(block, dtype=_row_dtype(msgtype, '<' if is_little else '>',
-                                                     strlen, row_bytes))
+        rows = raw.view(_row_dtype(msgtype, '<' if is_little else '>', strlen, row_bytes))[:, 0]
         return _columns_of_rows(msgtype, rows)
     group_key = strlens * 2 + little
     groups = [(bool(key % 2), int(key // 2)) for key in np.unique(group_key)]

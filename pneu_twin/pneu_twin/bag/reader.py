@@ -36,19 +36,20 @@ import os
 from collections.abc import Collection
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import BinaryIO
+from typing import BinaryIO, Callable
 
 import numpy as np
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import InvalidMagic
 from mcap.reader import SeekingReader
-from mcap.records import (Channel, Chunk, DataEnd, Footer, Message, MessageIndex, Metadata,
-                          Schema)
+from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Message, MessageIndex,
+                          Metadata, Schema)
 from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
 from mcap.summary import Summary
 
 from ..run import AxisSeries, Run, SetpointEvents
 from . import cdr
+from .chunk_messages import ChannelRows, IndexMismatch, decompress, read_offsets, split_chunk
 from .recording_info import RECORDING_METADATA, TopicLoss, decode_recording, merge_recordings
 from .schemas import SEPARATOR, field_types
 from .topics import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC, STATE_A_TOPIC,
@@ -163,18 +164,49 @@ class _GrowingColumns:
         return {name: array[:self.filled] for name, array in self.arrays.items()}
 
 
+# Takes each decoded batch of a topic, in file order, instead of keeping it.
+BatchSink = Callable[[str, TopicData], None]
+
+
 class _TopicAccumulator:
-    """Batches raw messages of one topic and decodes them into columns.
+    """Batches raw messages of one topic and decodes them into columns, kept (or given
+    to ``sink`` batch by batch, which keeps nothing).
 
     :param capacity: messages expected (from the file's statistics), 0 when unknown.
     """
 
-    def __init__(self, topic: str, msgtype: str, capacity: int = 0) -> None:
-        self.topic, self.msgtype = topic, msgtype
+    def __init__(self, topic: str, msgtype: str, capacity: int = 0,
+                 sink: BatchSink | None = None) -> None:
+        self.topic, self.msgtype, self.sink = topic, msgtype, sink
         self.pending: list[Message] = []
         dtypes = {name: np.int64 if name.endswith('_ns') else np.float64
                   for name in cdr.COLUMNS[msgtype]}
-        self.store = _GrowingColumns({**dtypes, _LOG_TIME: np.int64}, capacity)
+        self.store = _GrowingColumns({**dtypes, _LOG_TIME: np.int64},
+                                     0 if sink is not None else capacity)
+
+    def _keep(self, decoded: dict[str, np.ndarray]) -> None:
+        if self.sink is None:
+            self.store.append(decoded)
+            return
+        log_time = decoded.pop(_LOG_TIME)
+        self.sink(self.topic, TopicData(self.msgtype, log_time, decoded))
+
+    def add_rows(self, rows: ChannelRows) -> None:
+        """Decode one chunk's messages of this topic, gathered by their index."""
+        self.decode_pending()                 # keep file order
+        try:
+            if len(rows.groups) == 1:
+                decoded = cdr.decode_rows(self.msgtype, rows.groups[0][1])
+            else:
+                decoded = {name: np.empty(len(rows), dtype=np.int64 if name.endswith('_ns')
+                                          else np.float64) for name in cdr.COLUMNS[self.msgtype]}
+                for select, payloads in rows.groups:
+                    for name, column in cdr.decode_rows(self.msgtype, payloads).items():
+                        decoded[name][select] = column
+        except cdr.CdrError as error:
+            raise BagError(f'{self.topic}: {error}') from None
+        decoded[_LOG_TIME] = rows.log_time_ns
+        self._keep(decoded)
 
     def add(self, message: Message) -> None:
         self.pending.append(message)
@@ -191,7 +223,7 @@ class _TopicAccumulator:
             raise BagError(f'{self.topic}: {error}') from None
         decoded[_LOG_TIME] = np.fromiter((m.log_time for m in batch), dtype=np.int64,
                                          count=len(batch))
-        self.store.append(decoded)
+        self._keep(decoded)
 
     def result(self) -> TopicData:
         self.decode_pending()
@@ -241,8 +273,9 @@ def _check_schema(topic: str, msgtype: str, schema: Schema | None) -> None:
 class _FileDecoder:
     """Takes the MCAP records of one file and feeds the twin topics' accumulators."""
 
-    def __init__(self, path: Path, wanted: Collection[str] | None) -> None:
-        self.path, self.wanted = path, wanted
+    def __init__(self, path: Path, wanted: Collection[str] | None,
+                 sink: BatchSink | None = None) -> None:
+        self.path, self.wanted, self.sink = path, wanted, sink
         self.schemas: dict[int, Schema] = {}
         self.by_channel: dict[int, _TopicAccumulator | None] = {}
         self.accumulators: dict[str, _TopicAccumulator] = {}
@@ -307,7 +340,8 @@ class _FileDecoder:
         _check_schema(topic, msgtype, schema)
         if topic not in self.accumulators:
             self.accumulators[topic] = _TopicAccumulator(topic, msgtype,
-                                                         self.expected.get(channel.id, 0))
+                                                         self.expected.get(channel.id, 0),
+                                                         self.sink)
         return self.accumulators[topic]
 
 
@@ -333,6 +367,39 @@ def _chunk_message_counts(stream: BinaryIO, offsets: dict[int, int]) -> dict[int
     return counts
 
 
+def _read_by_index(stream: BinaryIO, index: ChunkIndex, decoder: _FileDecoder) -> bool:
+    """Read one chunk through its message indexes (:mod:`.chunk_messages`): a chunk
+    without a wanted channel is not even decompressed.  Returns False when that cannot
+    be done (no or wrong index, a chunk that does not read): the caller then reads it
+    record by record, which also reports a damaged chunk in the ``mcap`` library's words.
+    """
+    try:
+        offsets = read_offsets(stream, index)
+    except IndexMismatch:
+        return False
+    for channel_id in offsets:
+        if channel_id not in decoder.by_channel:
+            return False            # the record-by-record read says what is wrong
+    wanted = {cid for cid in offsets if decoder.by_channel[cid] is not None}
+    if not wanted:
+        decoder.message_count += sum(len(o) for o in offsets.values())
+        return True
+    try:
+        stream.seek(index.chunk_start_offset + 1 + 8)          # past opcode and length
+        data = decompress(Chunk.read(ReadDataStream(stream)))
+        rows, others, count = split_chunk(data, offsets, wanted)
+    except BagError:
+        raise
+    except Exception:  # noqa: BLE001 - IndexMismatch, CRC, zstd, lz4: read it the slow way
+        return False
+    for record in others:
+        decoder.take(record)
+    decoder.message_count += count
+    for channel_id, channel_rows in rows.items():
+        decoder.by_channel[channel_id].add_rows(channel_rows)   # type: ignore[union-attr]
+    return True
+
+
 def _read_indexed(stream: BinaryIO, summary: Summary, decoder: _FileDecoder) -> None:
     """Read the chunks the summary indexes, in file order, skipping the message indexes
     (a streaming read parses one record per message there, for nothing).  A chunk that
@@ -342,6 +409,8 @@ def _read_indexed(stream: BinaryIO, summary: Summary, decoder: _FileDecoder) -> 
     for record in (*summary.schemas.values(), *summary.channels.values()):
         decoder.take(record)
     for index in sorted(summary.chunk_indexes, key=lambda i: i.chunk_start_offset):
+        if _read_by_index(stream, index, decoder):
+            continue
         try:
             stream.seek(index.chunk_start_offset + 1 + 8)      # past opcode and length
             chunk = Chunk.read(ReadDataStream(stream))
@@ -414,9 +483,12 @@ def _read_streaming(stream: BinaryIO, size: int, decoder: _FileDecoder,
         read_up_to = stream.tell()
 
 
-def _read_file(path: Path, wanted: Collection[str] | None) -> tuple[_FileDecoder, bool]:
+def _read_file(path: Path, wanted: Collection[str] | None,
+               sink: BatchSink | None = None, *,
+               indexed_only: bool = False) -> tuple[_FileDecoder | None, bool]:
     """Read one MCAP file: through its chunk index when it has a sound one, else
-    record by record (files cut short, unindexed files).  Returns (decoder, truncated)."""
+    record by record (files cut short, unindexed files).  Returns (decoder, truncated);
+    with ``indexed_only`` the decoder is None when the file has no sound index."""
     try:
         stream = open(path, 'rb')
     except OSError as error:
@@ -427,7 +499,7 @@ def _read_file(path: Path, wanted: Collection[str] | None) -> tuple[_FileDecoder
         size = os.fstat(stream.fileno()).st_size
         summary = _summary(stream)
         if summary is not None and summary.chunk_indexes and summary.statistics is not None:
-            decoder = _FileDecoder(path, wanted)
+            decoder = _FileDecoder(path, wanted, sink)
             try:
                 _read_indexed(stream, summary, decoder)
             except BagError:
@@ -442,6 +514,8 @@ def _read_file(path: Path, wanted: Collection[str] | None) -> tuple[_FileDecoder
                         decoder.message_count + sum(sum(m.values()) for m in skipped)
                         == summary.statistics.message_count):
                     return decoder, False
+        if indexed_only:
+            return None, False
         decoder = _FileDecoder(path, wanted)
         stream.seek(0)
         cut = _read_streaming(stream, size, decoder, summary)
@@ -468,6 +542,29 @@ def read_topics(path: str | os.PathLike[str],
     :raises BagError: when the file is missing or not MCAP, a channel of a twin topic
         has another type, encoding or definition, or a message does not decode.
     """
+    contents = _read_bag(path, topics, None, indexed_only=False)
+    assert contents is not None
+    return contents
+
+
+def stream_topics(path: str | os.PathLike[str], topics: Collection[str] | None,
+                  sink: BatchSink) -> BagContents | None:
+    """Decode the twin's topics of a bag batch by batch, keeping nothing: each batch
+    (a chunk's messages of one topic, in file order) goes to ``sink(topic, data)``.
+
+    Only files with a sound chunk index are streamed (their chunks are read in file
+    order, a chunk without a wanted topic is not decompressed).
+
+    :returns: what :func:`read_topics` returns, with ``topics`` empty; None when a file
+        has no sound index (cut short, unindexed): what ``sink`` received then is not
+        the whole bag and the caller must read it with :func:`read_topics`.
+    :raises BagError: as :func:`read_topics`.
+    """
+    return _read_bag(path, topics, sink, indexed_only=True)
+
+
+def _read_bag(path: str | os.PathLike[str], topics: Collection[str] | None,
+              sink: BatchSink | None, indexed_only: bool) -> BagContents | None:
     files = bag_files(path)
     parts: dict[str, list[TopicData]] = {}
     others: set[str] = set()
@@ -476,7 +573,9 @@ def read_topics(path: str | os.PathLike[str],
     notes: list[str] = []
     recordings: list[dict[str, TopicLoss] | None] = []
     for file in files:
-        decoder, cut = _read_file(file, topics)
+        decoder, cut = _read_file(file, topics, sink, indexed_only=indexed_only)
+        if decoder is None:
+            return None
         truncated |= cut
         others |= decoder.others
         skipped += decoder.skipped
@@ -522,7 +621,7 @@ def _axis(data: TopicData) -> AxisSeries:
                       pressure_rod_pa=pick('pressure_rod'))
 
 
-def _setpoints(data: TopicData | None) -> SetpointEvents:
+def setpoint_events(data: TopicData | None) -> SetpointEvents:
     """Setpoint events, each at its stamp if on the run's clock, else at its receipt."""
     if data is None:
         return SetpointEvents.empty()
@@ -559,9 +658,9 @@ def read_run(path: str | os.PathLike[str]) -> Run:
         raise BagError(f'{path}: no state messages on {" and ".join(missing)}{cut} '
                        f'(topics in the bag: {present})')
     run = Run(a=_axis(contents.topics[STATE_A_TOPIC]), b=_axis(contents.topics[STATE_B_TOPIC]),
-              setpoint=_setpoints(contents.topics.get(SETPOINT_TOPIC)),
-              setpoint_a=_setpoints(contents.topics.get(SETPOINT_A_TOPIC)),
-              setpoint_b=_setpoints(contents.topics.get(SETPOINT_B_TOPIC)),
+              setpoint=setpoint_events(contents.topics.get(SETPOINT_TOPIC)),
+              setpoint_a=setpoint_events(contents.topics.get(SETPOINT_A_TOPIC)),
+              setpoint_b=setpoint_events(contents.topics.get(SETPOINT_B_TOPIC)),
               truncated=contents.truncated, source=str(path), notes=contents.notes,
               losses=contents.losses)
     if len(run.setpoint.t_s) == 0:
