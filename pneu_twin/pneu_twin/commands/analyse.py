@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from pneu_twin.analysis import DEFAULT_BAND, analyse_run, format_table
+from pneu_twin.analysis.bag_analysis import analyse_bag
 from pneu_twin.bag import BagError, read_run
 from pneu_twin.cli import UsageError
 from pneu_twin.commands.output import check_output_file
@@ -35,17 +36,22 @@ def run(args: argparse.Namespace) -> int:
                          f'got {args.band:g}')
     check_output_file(args.plot, '--plot')
     try:
-        recorded = read_run(args.bag)
+        if args.plot is None:
+            # Streamed step by step: memory does not grow with the bag.
+            recorded, analysis = None, analyse_bag(args.bag, band=args.band)
+        else:
+            # The plot draws the whole run, so it is read whole.
+            recorded = read_run(args.bag)
+            analysis = analyse_run(recorded, band=args.band)
     except BagError as error:
         print(f'pneu analyse: error: {error}', file=sys.stderr)
         return 1
-    analysis = analyse_run(recorded, band=args.band)
     print(analysis.to_json() if args.json else format_table(analysis))
-    if recorded.truncated:
+    if analysis.truncated:
         print(f'pneu analyse: warning: {args.bag} is truncated; analysed what was readable',
               file=sys.stderr)
-    if args.plot is not None:
-        from pneu_twin.plots import plot_run
+    if recorded is not None:
+        from pneu_twin.plots import plot_run   # matplotlib only when plotting
         try:
             written = plot_run(recorded, analysis, args.plot)
         except OSError as error:
