@@ -5,7 +5,9 @@ Writes a synthetic 1 kHz recording of both cylinders (``/pneu/a/state``,
 for 1 minute (~120 k messages) and 10 minutes (~1.2 M), then, each in a process of its
 own so that its peak memory (``ru_maxrss``) is its own:
 
-- ``pneu``: :func:`read_run` + :func:`analyse_run` (what ``pneu analyse`` does),
+- ``pneu``: :func:`analyse_bag` (what ``pneu analyse`` does: streamed step by step),
+- ``pneu-whole``: :func:`read_run` + :func:`analyse_run` (the whole bag in memory, as
+  ``pneu analyse --plot`` reads it),
 - ``rosbags``: ``rosbags.rosbag2.Reader`` + ``deserialize_cdr`` of every message,
 - ``mcap_ros2``: ``mcap`` reader + ``mcap_ros2`` decoder factory, every message.
 
@@ -27,7 +29,10 @@ import tempfile
 import time
 from pathlib import Path
 
-TOOLS = ('pneu', 'rosbags', 'mcap_ros2')
+TOOLS = ('pneu', 'pneu-whole', 'rosbags', 'mcap_ros2')
+# The aims of issue 12 (item 4), printed beside the figures.
+AIM_SPEED_VS_ROSBAGS = 3.0        # pneu analyse decode rate / rosbags', same bag
+AIM_MEMORY_GROWTH = 1.25          # peak on the longest bag / peak on the shortest
 
 
 def _peak_rss_mb() -> float:
@@ -43,6 +48,8 @@ def _file_messages(path: str) -> int:
 def child(tool: str, path: str) -> None:
     """Decode one bag with one tool; print seconds, messages and peak memory as JSON."""
     if tool == 'pneu':
+        from pneu_twin.analysis.bag_analysis import analyse_bag
+    elif tool == 'pneu-whole':
         from pneu_twin.analysis import analyse_run
         from pneu_twin.bag import read_run
     elif tool == 'rosbags':
@@ -54,6 +61,10 @@ def child(tool: str, path: str) -> None:
     imported_mb = _peak_rss_mb()
     start = time.perf_counter()
     if tool == 'pneu':
+        analysis = analyse_bag(path)
+        assert analysis.steps
+        count = _file_messages(path)     # every message of the file is decoded
+    elif tool == 'pneu-whole':
         analysis = analyse_run(read_run(path))
         assert analysis.steps
         count = _file_messages(path)     # every message of the file is decoded
@@ -133,11 +144,27 @@ def main() -> None:
             ours = by_tool['pneu']
             speed = ours['messages'] / ours['seconds']
             others = ', '.join(
-                f'{speed / (r["messages"] / r["seconds"]):.1f}x {tool}'
+                f'{speed / (r["messages"] / r["seconds"]):.2f}x {tool}'
                 for tool, r in by_tool.items() if tool != 'pneu')
             print(f'  {minutes:g} min: pneu analyse {speed:,.0f} msg/s = {others}; '
                   f'peak memory {ours["peak_mb"]:.0f} MB '
                   f'(+{ours["peak_mb"] - ours["imported_mb"]:.0f} MB over its imports)')
+        longest, shortest = max(args.minutes), min(args.minutes)
+        peak = {(m, tool): r['peak_mb'] for m, tool, r in rows}
+        rate = {(m, tool): r['messages'] / r['seconds'] for m, tool, r in rows}
+        speed_ratio = rate[(longest, 'pneu')] / rate[(longest, 'rosbags')]
+        print(f'\naims (issue 12, item 4), {longest:g}-minute bag:')
+        print(f'  decode rate vs rosbags: {speed_ratio:.2f}x   aim >= {AIM_SPEED_VS_ROSBAGS:g}x   '
+              f'{"met" if speed_ratio >= AIM_SPEED_VS_ROSBAGS else "NOT met"}')
+        if longest != shortest:
+            for tool in ('pneu', 'pneu-whole'):
+                growth = peak[(longest, tool)] / peak[(shortest, tool)]
+                aim = (f'aim <= {AIM_MEMORY_GROWTH:g}x   '
+                       f'{"met" if growth <= AIM_MEMORY_GROWTH else "NOT met"}'
+                       if tool == 'pneu' else '(reference: the whole bag in memory)')
+                print(f'  peak memory {longest:g} min / {shortest:g} min, {tool}: '
+                      f'{peak[(longest, tool)]:.0f} / {peak[(shortest, tool)]:.0f} MB = '
+                      f'{growth:.2f}x   {aim}')
     finally:
         if args.keep is None:
             shutil.rmtree(folder, ignore_errors=True)
