@@ -12,7 +12,8 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
     ],
-    package_data={package_name: ['presets/*.yaml', 'presets/noise/*.yaml', 'study/data/*.csv']},
+    package_data={package_name: ['presets/*.yaml', 'presets/noise/*.yaml', 'study/data/*.csv',
+                                'view/*.json']},
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='pneu-twin developers',
@@ -26,6 +27,7 @@ setup(
         'console_scripts': [
             'plant = pneu_twin.plant_node:main',
             'recorder = pneu_twin.recorder_node:main',
+            'view = pneu_twin.view_node:main',
         ],
     },
 )

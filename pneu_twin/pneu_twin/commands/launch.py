@@ -18,6 +18,10 @@ refuses to start beside them; while running, every node watches for a second twi
 controllers answered; with --setpoint the controllers wait for it, so the step
 starts at t = 0 exactly as in the offline simulation.  Without --sim-time the plant
 runs in real time at its period.
+
+--view [PORT] adds the live view (pneu_twin.view_node): a Foxglove WebSocket server
+on 127.0.0.1:PORT (default 8765; --view-host to serve elsewhere) relaying the twin's
+topics, decimated for display, with setpoints from Foxglove's Publish panel.
 """
 from __future__ import annotations
 
@@ -45,6 +49,33 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='also run the recorder node, writing this MCAP file')
     parser.add_argument('--period', type=float, default=1e-3, metavar='S',
                         help='control period [s] (default 0.001)')
+    parser.add_argument('--view', type=int, nargs='?', const=VIEW_PORT, metavar='PORT',
+                        help='also run the live view: a Foxglove WebSocket server on PORT '
+                             f'(default {VIEW_PORT}; open ws://localhost:PORT in Foxglove)')
+    parser.add_argument('--view-host', default='127.0.0.1', metavar='HOST',
+                        help='interface the view serves on (default 127.0.0.1: this machine '
+                             'only; 0.0.0.0 for every interface)')
+
+
+VIEW_PORT = 8765
+
+
+def view_spec(args: argparse.Namespace) -> NodeSpec:
+    """The view node of ``--view`` (the port checked free first, so a taken one costs no run)."""
+    import socket
+
+    from pneu_twin.launcher import NodeSpec
+    if not 0 <= args.view <= 65535:
+        raise UsageError(f'--view {args.view} is outside the allowed range [0, 65535]')
+    try:
+        with socket.create_server((args.view_host, args.view)):
+            pass
+    except OSError as error:
+        raise UsageError(f'--view {args.view}: cannot serve on {args.view_host}:{args.view} '
+                         f'({error.strerror or error})') from None
+    return NodeSpec('view', 'pneu_twin.view_node',
+                    {'host': args.view_host, 'port': args.view, 'preset': args.params,
+                     'use_sim_time': bool(args.sim_time)})
 
 
 EXIT_SIGNALS = {signal.SIGTERM: 130, signal.SIGHUP: 129}
@@ -131,6 +162,7 @@ def run(args: argparse.Namespace) -> int:
                            min_free_bytes=MIN_FREE_BYTES_FOR_A_BAG)
         except OutputPathError as error:
             raise UsageError(str(error)) from None
+    view = view_spec(args) if args.view is not None else None
     scenario = bool(args.sim_time and args.setpoint is not None and args.duration is not None)
     domain = claim_domain_if_unset(scenario)
     domain_id = domain.domain_id
@@ -148,7 +180,12 @@ def run(args: argparse.Namespace) -> int:
     specs = graph_for_params(params, args.params, sim_time=args.sim_time,
                              duration_s=args.duration or 0.0,
                              wait_for_setpoint=args.sim_time and args.setpoint is not None,
-                             record=args.record, plant_parameters={'period_s': args.period})
+                             record=args.record, plant_parameters={'period_s': args.period},
+                             # the view's state taps count as subscribers: wait for them too,
+                             # so they never stand in for a recorder that is still starting
+                             extra_state_subscribers=0 if view is None else 1)
+    if view is not None:
+        specs.append(view)
     launcher = Launcher(out=sys.stdout)
     setpoint = None
     previous = {s: signal.signal(s, _raise_stop) for s in EXIT_SIGNALS}
