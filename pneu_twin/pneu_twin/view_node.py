@@ -46,6 +46,8 @@ from __future__ import annotations
 import queue
 import sys
 
+import foxglove
+from foxglove.websocket import Capability, ServerListener
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidParameterValueException
@@ -77,10 +79,11 @@ def tap_qos(depth: int) -> QoSProfile:
                       durability=DurabilityPolicy.VOLATILE)
 
 
-class ClientPublications:
+class ClientPublications(ServerListener):
     """The server's listener (called on the SDK's threads): client setpoints into a queue.
 
     Only the queue crosses threads; the node's timer publishes what it finds there.
+    The other callbacks keep :class:`foxglove.websocket.ServerListener`'s defaults.
     """
 
     def __init__(self, splitter: SetpointSplitter) -> None:
@@ -116,7 +119,6 @@ class ViewNode(Node):
 
     def __init__(self) -> None:
         super().__init__('pneu_view')
-        import foxglove
         from pneu_twin.model.params import ParameterError, load_params
         host = self.declare_parameter('host', '127.0.0.1', ParameterDescriptor(
             description='interface to serve on (127.0.0.1: this machine only)',
@@ -151,7 +153,6 @@ class ViewNode(Node):
                                    data=spec.schema.encode()))
             for spec in channel_table()}
         self._listener = ClientPublications(self._splitter)
-        from foxglove.websocket import Capability
         try:
             self._server = foxglove.start_server(
                 name='pneu-twin', host=host, port=port, context=self._fox,
@@ -197,7 +198,8 @@ class ViewNode(Node):
 
     def _take(self, subscription) -> list[bytes]:
         taken = []
-        with subscription.handle as handle:
+        handle = subscription.handle
+        with handle:
             for _ in range(TAKE_MAX):
                 sample = handle.take_message(subscription.msg_type, True)
                 if sample is None:
@@ -252,7 +254,6 @@ class ViewNode(Node):
             self._relay(topic, data)
 
     def _publish_client_setpoints(self) -> None:
-        from foxglove import StatusLevel
         while True:
             try:
                 value, text = self._listener.results.get_nowait()
@@ -261,7 +262,7 @@ class ViewNode(Node):
             if value is None:
                 self.refused += 1
                 self.get_logger().error(f'{text}; nothing published')
-                self._server.publish_status(text, StatusLevel.Error)
+                self._server.publish_status(text, foxglove.StatusLevel.Error)
                 continue
             msg = Setpoint()
             msg.header.stamp = self.get_clock().now().to_msg()
