@@ -237,3 +237,42 @@ def test_the_layout_plots_what_the_issue_asks_for_on_the_view_channels():
             walk(node['second'])
     walk(layout['layout'])
     assert sorted(shown) == sorted(layout['configById'])
+
+
+# --- bags open with the same layout ---------------------------------------------------------
+
+def root_fields(ros2msg: str) -> set[str]:
+    """Field names of the root message of a ``ros2msg`` schema (before its first dependency)."""
+    root = ros2msg.split('=' * 80, 1)[0]
+    names = set()
+    for line in root.splitlines():
+        tokens = line.split('#', 1)[0].split()
+        if len(tokens) == 2:
+            names.add(tokens[1])
+    return names
+
+
+def test_the_layout_topics_are_in_a_recorded_bag_with_their_fields():
+    """The shipped reference bag (the recorder's output) carries every layout topic but the
+    live-only derived one, as ros2msg/cdr with the fields the panels read."""
+    from mcap.reader import make_reader
+
+    from conftest import REPO
+    with open(REPO / 'bags' / 'demo-step.mcap', 'rb') as stream:
+        summary = make_reader(stream).get_summary()
+    channels = {c.topic: c for c in summary.channels.values()}
+    refs = layout_references(load_layout())
+    for topic, fields in refs.items():
+        if topic == TOTAL_TOPIC:
+            continue            # built by the view, live only (README)
+        assert topic in channels, f'{topic} is not in the bag'
+        channel = channels[topic]
+        schema = summary.schemas[channel.schema_id]
+        assert (channel.message_encoding, schema.encoding) == ('cdr', 'ros2msg')
+        first = {f.split('.')[0] for f in fields if f}
+        assert first <= root_fields(schema.data.decode()), (topic, first)
+    # and the live channels have the same fields
+    live = {c.topic: c for c in channel_table()}
+    for topic, fields in refs.items():
+        if topic != TOTAL_TOPIC:
+            assert {f.split('.')[0] for f in fields if f} <= root_fields(live[topic].schema)
