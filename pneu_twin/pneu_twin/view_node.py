@@ -9,7 +9,8 @@ re-encoded), plus ``/pneu/view/total`` (JSON: X = x_a + x_b at one plant instant
 the setpoint the splitter applied, :mod:`pneu_twin.view.derived`).  Each message is
 logged at its header stamp (plant time; ``/clock`` at its value), so live plots run
 on the plant's clock in lock-step and real time alike, and the server's time
-(``Time`` capability) follows it.
+(``Time`` capability) follows it.  When plant time goes back (a new run on the
+domain) the server starts a new session, so viewers clear their plots.
 
 It never slows the graph.  The streams (states, valves, ``/clock``) are tapped by
 best-effort subscriptions with a shallow history (states 8 samples, so that A and B
@@ -170,7 +171,10 @@ class ViewNode(Node):
         self._taps = [(topic, sub) for topic in (t.name for t in TWIN_TOPICS)
                       for sub in self._tap(topic)]
         self._tracker = TotalTracker()
-        self._setpoint_pub = self.create_publisher(Setpoint, SETPOINT_TOPIC, SETPOINT_QOS)
+        # created at the first client setpoint: until then the view is no publisher of
+        # /pneu/setpoint (the recorder counts losses per topic only with one publisher);
+        # latched, so the splitter gets the sample once it has discovered the publisher
+        self._setpoint_pub = None
         self._seen_setpoints: dict[str, set[bytes]] = {}
         self.relayed = {spec.topic: 0 for spec in channel_table()}
         self.ticks = 0
@@ -225,11 +229,14 @@ class ViewNode(Node):
                 continue
             axis = STATE_AXIS.get(topic)
             if axis is not None:
+                restarts = self._tracker.restarts
                 for data in samples:
                     self._tracker.add_state(axis, data)
-                self.latest_plant_ns = max(self.latest_plant_ns or 0, stamp_ns(samples[-1]))
-            elif topic == CLOCK_TOPIC:
-                self.latest_plant_ns = max(self.latest_plant_ns or 0, stamp_ns(samples[-1]))
+                if self._tracker.restarts != restarts:
+                    # plant time went back (a new run): viewers start their plots afresh
+                    self._server.clear_session()
+            if axis is not None or topic == CLOCK_TOPIC:
+                self.latest_plant_ns = stamp_ns(samples[-1])
             self._relay(topic, samples[-1])          # decimated: the latest only
         total = self._tracker.take()
         if total is not None:
@@ -267,6 +274,8 @@ class ViewNode(Node):
             msg = Setpoint()
             msg.header.stamp = self.get_clock().now().to_msg()
             msg.position = value
+            if self._setpoint_pub is None:
+                self._setpoint_pub = self.create_publisher(Setpoint, SETPOINT_TOPIC, SETPOINT_QOS)
             self._setpoint_pub.publish(msg)
             self.accepted += 1
             self.get_logger().info(f'client setpoint {value:.6g} m published on {SETPOINT_TOPIC}')
