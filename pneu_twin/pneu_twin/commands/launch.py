@@ -162,7 +162,8 @@ def run(args: argparse.Namespace) -> int:
                            min_free_bytes=MIN_FREE_BYTES_FOR_A_BAG)
         except OutputPathError as error:
             raise UsageError(str(error)) from None
-    view = view_spec(args) if args.view is not None else None
+    # callers that build their own Namespace (pneu demo) have no view
+    view = view_spec(args) if getattr(args, 'view', None) is not None else None
     scenario = bool(args.sim_time and args.setpoint is not None and args.duration is not None)
     domain = claim_domain_if_unset(scenario)
     domain_id = domain.domain_id
