@@ -107,6 +107,13 @@ def test_readings_are_the_documented_parameter_mappings():
     assert by_name['area-1e-5+gain-v-per-mm'].base().control.gain_v_per_m == 1e4
     assert by_name['area-1e-4+gain-v-per-cm'].base().control.gain_v_per_m == 1e3
     assert by_name['area-1e-4+seal-dissipative'].base().options.seal_term == 'dissipative'
+    # every reading changes the values as read, not the default preset
+    as_read = load_params('paper-as-read')
+    assert by_name['area-1e-4'].base().cylinder_a.friction == as_read.cylinder_a.friction
+    assert by_name['area-1e-4'].base().options == as_read.options
+    rod = by_name['area-1e-4+seal-dissipative+rod-atmosphere'].base().options
+    assert rod.rod_atmospheric_force and rod.seal_term == 'dissipative'
+    assert by_name['paper'].preset == 'paper' and by_name['paper-as-read'].preset == 'paper-as-read'
     assert by_name['area-1e-5+initial-mid'].base().initial.pressure_pa == 3.5e5
     assert by_name['area-1e-5'].area_scale == 0.1 and by_name['area-1e-4'].area_scale == 1.0
     with pytest.raises(ReadingError, match='known: paper'):
@@ -134,7 +141,7 @@ def test_area_scale_reaches_every_trial_and_is_read_back_from_a_preset():
 
 
 def test_physical_bounds_follow_the_bores_of_the_study():
-    paper = load_params('paper')
+    paper = load_params('paper-as-read')
     # 1e-4 m^2: smallest cap 25e-4 m^2 (56.4 mm bore, 1250 N at 5 bar), largest 64e-4 (3200 N)
     bores = design_bores(paper, 1.0)
     bounds = friction_bounds(bores)
@@ -214,7 +221,7 @@ def test_the_p1_effect_is_level_3_minus_level_1_with_unsettled_as_the_duration()
     assert p1_effect_s(times, 5.0) == pytest.approx(0.5 - 7.0 / 3)
 
 
-@pytest.mark.parametrize('preset', ['paper-plausible', 'paper-fit'])
+@pytest.mark.parametrize('preset', ['paper', 'paper-fit'])
 def test_a_preset_from_the_evidence_still_gives_the_figures_its_header_states(preset):
     # The header was written from the study; a model change that moves the figures must
     # show up here, so the preset is regenerated (or its text corrected) with it.
@@ -230,8 +237,7 @@ def test_a_preset_from_the_evidence_still_gives_the_figures_its_header_states(pr
         assert got.rmse_s == pytest.approx(stated, abs=5e-4)
         assert got.plausible is False and 'IMPLAUSIBLE' in text
     else:
-        stated = float(re.search(r'--reading paper-plausible` gives RMSE ([0-9.]+) s',
-                                 text).group(1))
+        stated = float(re.search(r'--reading paper` gives RMSE ([0-9.]+) s', text).group(1))
         assert got.rmse_s == pytest.approx(stated, abs=5e-4)
         assert got.plausible is True, got.why
         assert got.unsettled == 0

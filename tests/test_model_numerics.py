@@ -18,14 +18,28 @@ from pneu_twin.model.plant import DEFAULT_REST_SUBSTEP_S, DEFAULT_SUBSTEP_S, Pla
 STEP = StepScenario(setpoint_m=0.1, duration_s=5.0)
 
 
-def test_halving_the_substep_moves_the_100mm_response_by_under_0_01_mm():
-    # both substeps: the one while anything moves and the one while both pistons rest
+def test_halving_the_substep_moves_the_100mm_response_by_under_0_05_mm():
+    # both substeps: the one while anything moves and the one while both pistons rest;
+    # the end (issue 10's criterion) and every instant of the response
     coarse = simulate(paper(), STEP)
     fine = simulate(paper(), STEP, substep_s=DEFAULT_SUBSTEP_S / 2,
                     rest_substep_s=DEFAULT_REST_SUBSTEP_S / 2)
+    assert abs(coarse.total_m[-1] - fine.total_m[-1]) < 5e-5
     for column in (kernel.X, kernel.STATE_AXIS + kernel.X):
-        assert np.abs(coarse.states[:, column] - fine.states[:, column]).max() < 1e-5
-    assert np.abs(coarse.total_m - fine.total_m).max() < 1e-5
+        assert abs(coarse.states[-1, column] - fine.states[-1, column]) < 5e-5
+        assert np.abs(coarse.states[:, column] - fine.states[:, column]).max() < 5e-5
+    assert np.abs(coarse.total_m - fine.total_m).max() < 5e-5
+
+
+def test_the_stick_slip_staircase_converges_too():
+    # paper-as-read's 200 N break-away on 30 N Coulomb: jumps after each stick, where
+    # the Stribeck drop amplifies differences most
+    params = load_params('paper-as-read')
+    coarse = simulate(params, STEP)
+    fine = simulate(params, STEP, substep_s=DEFAULT_SUBSTEP_S / 2,
+                    rest_substep_s=DEFAULT_REST_SUBSTEP_S / 2)
+    assert abs(coarse.total_m[-1] - fine.total_m[-1]) < 5e-5
+    assert np.abs(coarse.total_m - fine.total_m).max() < 1e-4
 
 
 def test_the_long_substeps_at_rest_change_nothing_that_matters():

@@ -12,6 +12,7 @@ from pneu_control.logic import p_law_voltage
 from pneu_twin.model import kernel
 from pneu_twin.model.closed_loop import StepScenario, simulate
 from pneu_twin.model.event_reference import simulate_events
+from pneu_twin.model.params import load_params
 from pneu_twin.model.plant import Plant
 
 CONTROL_PERIOD_S = 1e-3
@@ -20,7 +21,28 @@ B_COLUMNS = (kernel.STATE_AXIS + kernel.X, kernel.STATE_AXIS + kernel.V)
 
 
 def static_friction(cyl) -> float:
+    """Coulomb plus break-away [N] (the static friction without the seal term)."""
     return cyl.friction.coulomb_n + cyl.friction.breakaway_n
+
+
+def piston_force(params, cyl, p1, p2):
+    """Net pneumatic force on a piston [N], written out here from eqs. (2)-(3) and the
+    options: the atmosphere on the rod cross-section and the printed seal term if chosen."""
+    force = cyl.area_cap_m2 * p1 - cyl.area_rod_m2 * p2
+    if params.options.rod_atmospheric_force:
+        force = force - params.options.atmospheric_pressure_pa * (cyl.area_cap_m2 - cyl.area_rod_m2)
+    if params.options.seal_term == 'printed':
+        force = force - cyl.friction.seal_coefficient_m2 * (p1 - p2)
+    return force
+
+
+def static_level(params, cyl, p1, p2):
+    """Static friction L(0) [N] at the chamber pressures (the dissipative seal adds
+    k_p |P_1 - P_2| to it)."""
+    level = static_friction(cyl)
+    if params.options.seal_term == 'dissipative':
+        level = level + cyl.friction.seal_coefficient_m2 * np.abs(p1 - p2)
+    return level
 
 
 def test_a_break_away_no_chamber_can_overcome_holds_both_pistons_exactly():
@@ -36,10 +58,12 @@ def test_a_break_away_no_chamber_can_overcome_holds_both_pistons_exactly():
 
 
 def test_vented_cylinder_a_under_its_190_n_rest_force_stays_exactly_put():
-    # Without the rod's atmospheric force (the paper's choice) a vented A feels
-    # (A1 - A2) P_e = 190 N outward, below its 230 N static friction: it must not move.
-    params = paper()
+    # Without the rod's atmospheric force (the paper's choice, kept in paper-as-read) a
+    # vented A feels (A1 - A2) P_e = 190 N outward, below its 230 N static friction as
+    # read: it must not move.
+    params = load_params('paper-as-read')
     cyl = params.cylinder_a
+    assert not params.options.rod_atmospheric_force
     assert (cyl.area_cap_m2 - cyl.area_rod_m2) * cyl.exhaust_pressure_pa < static_friction(cyl)
     plant = Plant(params)
     before = plant.state_vector
@@ -48,28 +72,51 @@ def test_vented_cylinder_a_under_its_190_n_rest_force_stays_exactly_put():
     assert np.array_equal(plant.state_vector, before)
 
 
+def test_the_paper_preset_balances_a_vented_cylinder_and_without_the_rod_atmosphere_it_would_not():
+    # The paper preset's fitted static friction (126 N) is below the 190 N that the
+    # missing rod atmosphere would leave on a vented A; with the atmosphere on the rod
+    # (the preset's choice) the net force at rest is zero and both pistons stay exactly put.
+    params = paper()
+    cyl = params.cylinder_a
+    pe = cyl.exhaust_pressure_pa
+    assert params.options.rod_atmospheric_force
+    assert piston_force(params, cyl, pe, pe) == pytest.approx(0.0, abs=1e-9)
+    plant = Plant(params)
+    before = plant.state_vector
+    for _ in range(2000):
+        plant.step(5.0, 5.0)
+    assert np.array_equal(plant.state_vector, before)
+    without = with_options(params, rod_atmospheric_force=False)
+    assert piston_force(without, cyl, pe, pe) > static_level(without, cyl, pe, pe)
+    plant = Plant(without)
+    for _ in range(2000):
+        plant.step(5.0, 5.0)
+    assert plant.state_vector[kernel.X] > 1e-3   # it slides out under the 190 N
+
+
 def test_the_1mm_step_never_walks_away_from_its_setpoint():
     # The regularised friction let A walk from 0.9 mm to 3.6 mm (5 s) and 4.5 mm (10 s)
-    # under a force below static friction.  Now A jumps, then closes in on 0.9 mm
-    # (sliding slowly as its nearly closed valve feeds it: flow, not creep) and B,
-    # whose 0.1 mm error opens its valve by 0.02 %, never breaks away.
+    # under a force below static friction.  Now each axis only ever closes in on its
+    # setpoint, never passes it, and ends on it: A jumps, then slides slowly as its nearly
+    # closed valve feeds it (flow, not creep); B, whose 0.1 mm error opens its valve by
+    # 0.02 %, rests until that trickle has built a force above its static friction.
     result = simulate(paper(), StepScenario(setpoint_m=0.001, duration_s=10.0))
-    target_a = 0.9 * 0.001
-    error = np.abs(result.states[:, kernel.X] - target_a)
-    after_first_second = error[1000:]
-    assert np.all(np.diff(after_first_second) <= 1e-12)   # only ever closer
-    assert error[-1] < 1e-6
-    assert np.all(result.states[:, kernel.STATE_AXIS + kernel.X] == 0.0)
+    for column, target in ((kernel.X, 0.9e-3), (kernel.STATE_AXIS + kernel.X, 0.1e-3)):
+        x = result.states[:, column]
+        error = np.abs(x - target)
+        assert np.all(np.diff(error) <= 1e-12)   # only ever closer
+        assert np.all(x <= target)                # never past it
+        assert error[-1] < 1e-6
+        assert x[-1] > 0.0                        # it did move
 
 
 def _cap_force(params, state) -> float:
-    """Net pneumatic force on A [N] from the chamber pressures (atmosphere on the rod,
-    printed seal term), computed here from the parameters."""
-    cyl = params.cylinder_a
-    p1, p2 = state[kernel.P1], state[kernel.P2]
-    force = cyl.area_cap_m2 * p1 - cyl.area_rod_m2 * p2
-    force -= params.options.atmospheric_pressure_pa * (cyl.area_cap_m2 - cyl.area_rod_m2)
-    return force - cyl.friction.seal_coefficient_m2 * (p1 - p2)
+    """Net pneumatic force on A [N] from the chamber pressures."""
+    return piston_force(params, params.cylinder_a, state[kernel.P1], state[kernel.P2])
+
+
+def _level(params, state) -> float:
+    return static_level(params, params.cylinder_a, state[kernel.P1], state[kernel.P2])
 
 
 def _force_ramp(dynamics: str, plateau_ratio: float, seconds: float):
@@ -77,8 +124,12 @@ def _force_ramp(dynamics: str, plateau_ratio: float, seconds: float):
     whose force plateau is ``plateau_ratio`` times A's static friction."""
     base = with_options(paper(), rod_atmospheric_force=True, dynamics=dynamics)
     cyl = base.cylinder_a
+    # plateau (P_1 = P_s, rod side vented): printed seal (A1 - k)(P_s - P_e) = r F_s;
+    # dissipative A1 (P_s - P_e) = r (F_s + k (P_s - P_e))
+    k_seal = cyl.friction.seal_coefficient_m2
+    k_eff = k_seal if base.options.seal_term == 'printed' else plateau_ratio * k_seal
     supply = cyl.exhaust_pressure_pa + plateau_ratio * static_friction(cyl) / (
-        cyl.area_cap_m2 - cyl.friction.seal_coefficient_m2)
+        cyl.area_cap_m2 - k_eff)
     params = replace(base, cylinder_a=replace(cyl, supply_pressure_pa=supply))
     plant = Plant(params)
     states = [plant.state_vector]
@@ -91,16 +142,16 @@ def _force_ramp(dynamics: str, plateau_ratio: float, seconds: float):
 @pytest.mark.parametrize('dynamics', ['paper', 'coupled'])
 def test_a_force_ramp_just_below_break_away_never_moves_the_piston(dynamics):
     params, states = _force_ramp(dynamics, 0.98, 3.0)
-    forces = np.array([_cap_force(params, s) for s in states])
-    assert forces.max() > 0.97 * static_friction(params.cylinder_a)   # it came close
+    forces = np.array([_cap_force(params, s) - _level(params, s) for s in states])
+    assert forces.max() > -0.03 * static_friction(params.cylinder_a)   # it came close
     assert np.all(states[:, kernel.X] == 0.0) and np.all(states[:, kernel.V] == 0.0)
 
 
 @pytest.mark.parametrize('dynamics', ['paper', 'coupled'])
 def test_a_force_ramp_just_above_break_away_starts_within_one_control_period(dynamics):
     params, states = _force_ramp(dynamics, 1.02, 3.0)
-    forces = np.array([_cap_force(params, s) for s in states])
-    crossing = int(np.argmax(forces > static_friction(params.cylinder_a)))
+    excess = np.array([_cap_force(params, s) - _level(params, s) for s in states])
+    crossing = int(np.argmax(excess > 0.0))
     assert crossing > 100   # a slow ramp, resolved by many control periods
     moving = (states[:, kernel.X] != 0.0) | (states[:, kernel.V] != 0.0)
     start = int(np.argmax(moving))
@@ -134,11 +185,14 @@ def test_friction_never_delivers_work_and_the_energy_balance_closes():
                                        (params.cylinder_b, kernel.STATE_AXIS))):
         x, v = states[:, offset + kernel.X], states[:, offset + kernel.V]
         p1, p2 = states[:, offset + kernel.P1], states[:, offset + kernel.P2]
-        force = (cyl.area_cap_m2 * p1 - cyl.area_rod_m2 * p2
-                 - cyl.friction.seal_coefficient_m2 * (p1 - p2))
+        force = piston_force(params, cyl, p1, p2)
         pneumatic_work = np.sum(0.5 * (force[1:] + force[:-1]) * np.diff(x))
         kinetic = 0.5 * masses[i] * (v[-1] ** 2 - v[0] ** 2)
-        assert work[-1, i] > 1.0   # joules of friction: the axis really slid
+        path = np.abs(np.diff(x)).sum()
+        assert path > 1e-3   # the axis really slid
+        # sliding friction is at least Coulomb's: work >= F_c x path (the Stribeck peak,
+        # the viscous and seal terms add to it)
+        assert work[-1, i] >= 0.999 * cyl.friction.coulomb_n * path
         assert kinetic == pytest.approx(pneumatic_work - work[-1, i], abs=0.01 * work[-1, i])
 
 
@@ -217,9 +271,19 @@ def test_valve_dead_zone_closes_the_spool_and_rescales_the_opening():
     scenario = StepScenario(setpoint_m=0.1, duration_s=0.3)
     ref = simulate_events(params, scenario, open_loop_v=(6.0, 5.0))
     plant.reset()
-    pressures = [plant.state_vector[kernel.P1]]
+    pressures, positions = [plant.state_vector[kernel.P1]], [plant.state_vector[kernel.X]]
     for _ in range(300):
         plant.step(6.0, 5.0)
         pressures.append(plant.state_vector[kernel.P1])
-    assert pressures[-1] > 1.2e5   # air really flowed
-    np.testing.assert_allclose(pressures, ref.states[:, kernel.P1], rtol=1e-5)
+        positions.append(plant.state_vector[kernel.X])
+    # air really flowed: the cap side reached the break-away pressure of A
+    # (P_e + static friction / A1, the rod side vented), so the run includes the start
+    cyl = params.cylinder_a
+    assert max(pressures) > cyl.exhaust_pressure_pa + 0.95 * static_friction(cyl) / cyl.area_cap_m2
+    start = int(np.argmax(np.array(positions) != 0.0))
+    assert start > 10
+    # at rest the fill is the same ODE in both: to round-off of the two integrators;
+    # once A slides, to the stepper's accuracy (positions as in _compare)
+    np.testing.assert_allclose(pressures[:start], ref.states[:start, kernel.P1], rtol=1e-5)
+    np.testing.assert_allclose(pressures, ref.states[:, kernel.P1], rtol=2e-4)
+    assert np.abs(np.array(positions) - ref.states[:, kernel.X]).max() < 1e-4

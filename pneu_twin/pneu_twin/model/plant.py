@@ -16,9 +16,12 @@ from .packing import initial_state, pack
 from .params import PlantParams
 
 DEFAULT_PERIOD_S = 1e-3
-# halving both moves the 100 mm step response < 0.01 mm (tests/test_model_numerics.py)
-DEFAULT_SUBSTEP_S = 1e-4        # while anything moves
-DEFAULT_REST_SUBSTEP_S = 2.5e-4  # while both pistons rest (kernel.period_step)
+# Halving both moves the paper step's response < 0.05 mm (tests/test_model_numerics.py;
+# measured 0.006 mm at the end of issue 10's work, 0.03 mm on the stick-slip staircase
+# of paper-as-read).  Exact friction has no stiff damper, so the substep is set by
+# accuracy alone: 0.1 ms cost 2.5x the time for 0.005 mm.
+DEFAULT_SUBSTEP_S = 2.5e-4      # while anything moves
+DEFAULT_REST_SUBSTEP_S = 1e-3   # while both pistons rest: one substep (kernel.period_step)
 
 
 class CommandError(ValueError):

@@ -6,7 +6,7 @@
 # Against Table IV: RMSE 0.796 s; settling times [s]: 0.60, 1.93, 2.71, 1.04, 1.99, 1.85, 1.05, 1.13, 1.27;
 # Taguchi optimum 3111 (paper 3312), ranking P2 P3 P1 P4 (paper P1 P3 P2 P4), F(P1) 7.36 (paper 51.4).
 # Plausibility: IMPLAUSIBLE: Coulomb 18.79 N outside 1.6-18.8 N (0.5-15 % of the 29/18 mm thrust); static friction 31.65 N > 25 % of the 18 mm bore's 125 N thrust.
-# Every value without a note is the paper preset's (provenance in paper.yaml).
+# Every value without a note is as read (provenance in paper-as-read.yaml).
 # Areas in 1e-5 m^2: `pneu fidelity --reading paper-fit` evaluates the L9 at this
 # unit; `pneu doe` and the level table (presets/l9_levels.yaml) size in 1e-4 m^2.
 # Regenerate: python -m pneu_twin.study.fidelity_presets area-1e-5+seal-dissipative

@@ -138,7 +138,7 @@ def paper_fit_preset(reading_name: str, out: Path) -> dict[str, Any]:
         for key in keys:
             notes[key] = f'[fitted] to Table IV within [{p.low:g}, {p.high:g}] {p.unit}'
     for key, reasons in flagged.items():
-        notes[key] = (notes.get(key, '[paper preset]') + '; IMPLAUSIBLE: ' + '; '.join(reasons))
+        notes[key] = (notes.get(key, '[paper-as-read]') + '; IMPLAUSIBLE: ' + '; '.join(reasons))
     scale_note = f'x {1e-4 * reading.area_scale:g} m^2'
     for cyl in ('cylinder_a', 'cylinder_b'):
         notes[f'{cyl}.area_cap_m2'] = f'[reading {reading.name}] Table II level at the optimum {scale_note}'
@@ -155,7 +155,7 @@ def paper_fit_preset(reading_name: str, out: Path) -> dict[str, Any]:
               '(paper 51.4).',
               'Plausibility: ' + ('all values within the physical bounds' if plausible else
                                   'IMPLAUSIBLE: ' + why) + '.',
-              'Every value without a note is the paper preset\'s (provenance in paper.yaml).',
+              'Every value without a note is as read (provenance in paper-as-read.yaml).',
               *(['Areas in 1e-5 m^2: `pneu fidelity --reading paper-fit` evaluates the L9 at this',
                  'unit; `pneu doe` and the level table (presets/l9_levels.yaml) size in 1e-4 m^2.']
                 if reading.area_scale != 1.0 else []),

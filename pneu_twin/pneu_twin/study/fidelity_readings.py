@@ -14,7 +14,8 @@ those values, written as parameter changes on top of a base parameter set (the
 - ``fit``: whether the lost continuous values (viscous, Coulomb, break-away; and the
   dead zone where the reading has one) are fitted to Table IV inside the physical
   bounds of the reading's bores (:mod:`.fidelity_plausibility`);
-- ``preset``: a reading that is a preset as it stands (``paper``, ``paper-fit``),
+- ``preset``: a reading that is a preset as it stands (``paper``, ``paper-as-read``,
+  ``paper-fit``),
   evaluated without a fit;
 - ``not_evaluated``: why a reading cannot be run (a model option it needs).
 
@@ -40,6 +41,9 @@ SONIC_MANTISSA = 1.462
 GAIN_READINGS_V_PER_M = {'v-per-m': 10.0, 'v-per-cm': 1000.0, 'v-per-mm': 10000.0,
                          'normalised': 50.0}
 DEAD_ZONE_FIELD = 'dead_zone_v'
+# The values as read: every reading is a set of changes on it (its results do not move
+# when the default preset does).
+BASE_PRESET = 'paper-as-read'
 
 
 class ReadingError(ValueError):
@@ -100,7 +104,7 @@ class Reading:
         """The reading's base parameters (before sizing and fitting)."""
         if self.preset is not None:
             return load_params(self.preset)
-        params = paper if paper is not None else load_params('paper')
+        params = paper if paper is not None else load_params(BASE_PRESET)
         for name, value in self.changes:
             params = set_parameter(params, name, value)
         return replace(params, name=self.name)
@@ -157,12 +161,19 @@ def _variants(area_scale: float, tag: str) -> list[Reading]:
 def all_readings() -> list[Reading]:
     """Every reading of the full study, in report order."""
     return [
-        Reading('paper', 'the paper preset as it stands (no fit)', fit=False, preset='paper'),
-        Reading('paper-plausible', 'the paper-plausible preset as it stands: the most plausible '
-                                   'reading found (no fit)', fit=False, preset='paper-plausible'),
+        Reading('paper', 'the paper preset as it stands: the most plausible reading found '
+                         '(no fit)', fit=False, preset='paper'),
+        Reading('paper-as-read', 'the paper-as-read preset as it stands: the values as read, '
+                                 'the base of the other readings (no fit)', fit=False,
+                preset='paper-as-read'),
         Reading('paper-fit', 'the paper-fit preset as it stands: the closest reproduction of '
                              'Table IV found (no fit)', fit=False, preset='paper-fit'),
         *_variants(1.0, '1e-4'),
+        Reading('area-1e-4+seal-dissipative+rod-atmosphere',
+                'areas x 1e-4 m^2; dissipative seal; the atmosphere acts on the rod '
+                'cross-section (absolute chamber pressures balanced at rest): the paper preset\'s '
+                'reading', 1.0, (('options.seal_term', 'dissipative'),
+                                 ('options.rod_atmospheric_force', True))),
         *_variants(0.1, '1e-5'),
         Reading('two-term', 'the printed two-term form of eqs. (11)-(14)', fit=False,
                 not_evaluated=TWO_TERM_REASON),

@@ -26,7 +26,7 @@ from ..model.params import PlantParams, load_params
 from ..model.sizes import paper_trials
 from .fidelity_metrics import settling_time_s
 from .fidelity_plausibility import design_bores
-from .fidelity_readings import set_parameter
+from .fidelity_readings import BASE_PRESET, set_parameter
 from .fidelity_runner import reading_reference
 from ..calibration.residuals import item_params
 
@@ -83,9 +83,9 @@ def regime_map(area_scale: float, base: PlantParams | None = None,
     """The P1 effect over (capacity factor, viscous friction) at one area unit.
 
     :param area_scale: Table II areas x 1e-4 m^2 x area_scale.
-    :param base: parameters to vary (default: the paper preset).
+    :param base: parameters to vary (default: the values as read, ``paper-as-read``).
     """
-    base = base if base is not None else load_params('paper')
+    base = base if base is not None else load_params(BASE_PRESET)
     thrust = design_bores(base, area_scale).thrust_min_n
     coulomb = COULOMB_FRACTION_OF_THRUST * thrust
     breakaway = BREAKAWAY_FRACTION_OF_THRUST * thrust

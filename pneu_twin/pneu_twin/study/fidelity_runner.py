@@ -34,7 +34,7 @@ from ..model.sizes import FACTORS, paper_trials
 from .fidelity_metrics import rms_error_s, settling_time_s, trial_sticks
 from .fidelity_plausibility import (DEAD_ZONE_BOUNDS_V, DesignBores, design_bores,
                                     friction_bounds, judge)
-from .fidelity_readings import DEAD_ZONE_FIELD, Reading, area_scale_of, set_parameter
+from .fidelity_readings import BASE_PRESET, DEAD_ZONE_FIELD, Reading, area_scale_of, set_parameter
 from .table_csv import paper_table_iv_path, read_taguchi_csv
 
 Progress = Callable[[str], None]
@@ -234,7 +234,7 @@ def run_reading(reading: Reading, budget: FitBudget = FitBudget()) -> ReadingRes
         extra = {}
         if reading.name == 'two-term':
             from .fidelity_two_term import two_term_stability
-            extra['stability'] = two_term_stability(load_params('paper'))
+            extra['stability'] = two_term_stability(load_params(BASE_PRESET))
         return not_evaluated(reading, extra)
     try:
         base = reading.base()
