@@ -52,7 +52,8 @@ def test_the_long_substeps_at_rest_change_nothing_that_matters():
 def test_second_order_where_the_motion_is_smooth():
     # open loop, A sliding one way the whole time (no stick, no stop): errors against a
     # much finer run shrink about 4x per halving of the substep
-    params = with_options(paper(), rod_atmospheric_force=True)
+    # the values as read: their 230 N static friction lets A start late and then slide
+    params = with_options(load_params('paper-as-read'), rod_atmospheric_force=True)
 
     def end_state(substep):
         plant = Plant(params, substep_s=substep, rest_substep_s=substep)
@@ -102,8 +103,9 @@ def test_rod_atmospheric_force_acts_on_the_rod_cross_section():
     cyl = paper().cylinder_a
     vec_off = np.zeros(kernel.N_PARAMS)
     params_on = with_options(paper(), rod_atmospheric_force=True)
+    params_off = with_options(paper(), rod_atmospheric_force=False)
     from pneu_twin.model.packing import pack
-    on, off = pack(params_on), pack(paper())
+    on, off = pack(params_on), pack(params_off)
     p1, p2 = 3e5, 2e5
     f_on = kernel.pneumatic_force(p1, p2, on, kernel.AXIS_A)
     f_off = kernel.pneumatic_force(p1, p2, off, kernel.AXIS_A)

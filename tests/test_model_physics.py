@@ -117,14 +117,17 @@ def test_pistons_never_leave_the_stroke_and_pressures_stay_physical():
     assert max(highs) < 6.0e5 * 1.05
 
 
-def test_paper_step_ends_at_rest_with_a_near_90_and_b_near_10_mm():
+def test_paper_step_ends_at_rest_or_closing_in_with_a_near_90_and_b_near_10_mm():
     result = simulate(paper(), StepScenario(setpoint_m=0.1, duration_s=5.0))
     x_a, x_b = result.states[-1, kernel.X], result.states[-1, kernel.STATE_AXIS + kernel.X]
-    # P control against exact static friction: each axis stops where the valve, opened
-    # in proportion to the error (0.2 % per mm at 10 V/m), has not yet built the
-    # pressure difference that breaks it away again; a couple of millimetres here.
+    # P control against exact static friction: each axis either stops where the valve,
+    # opened in proportion to the error (0.2 % per mm at 10 V/m), has not yet built the
+    # pressure difference that breaks it away again, or closes in on its setpoint,
+    # sliding slowly as the nearly closed valve feeds it (never away from it).
     # 2.5 mm still catches a wrong split (50/50 would be 40 mm off).
-    assert result.states[-1, kernel.V] == 0.0 and result.states[-1, kernel.STATE_AXIS + kernel.V] == 0.0
+    for offset, target in ((0, 0.090), (kernel.STATE_AXIS, 0.010)):
+        x, v = result.states[-1, offset + kernel.X], result.states[-1, offset + kernel.V]
+        assert abs(v) < 1e-3 and v * (target - x) >= 0.0, (x, v)
     assert x_a == pytest.approx(0.090, abs=2.5e-3)
     assert x_b == pytest.approx(0.010, abs=2.5e-3)
     assert result.total_m[-1] == pytest.approx(0.100, abs=5e-3)

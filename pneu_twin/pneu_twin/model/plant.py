@@ -21,7 +21,10 @@ DEFAULT_PERIOD_S = 1e-3
 # of paper-as-read).  Exact friction has no stiff damper, so the substep is set by
 # accuracy alone: 0.1 ms cost 2.5x the time for 0.005 mm.
 DEFAULT_SUBSTEP_S = 2.5e-4      # while anything moves
-DEFAULT_REST_SUBSTEP_S = 1e-3   # while both pistons rest: one substep (kernel.period_step)
+# While both pistons rest (kernel.period_step): 1 ms would do for the smooth fill, but
+# the explicit pressures then chatter by +-40 Pa where a chamber sits at its port
+# pressure (0.5 ms: none measurable), for 5 % of the factorial's time.
+DEFAULT_REST_SUBSTEP_S = 5e-4
 
 
 class CommandError(ValueError):

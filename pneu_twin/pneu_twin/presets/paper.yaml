@@ -33,9 +33,11 @@
 # (2.3, 1.7 s) are further away.  `paper-fit` is the closest reproduction regardless of
 # plausibility.
 #
-# As written (rounded values), `pneu fidelity --reading paper` gives RMSE @RMSE@ s,
-# settling times [s] @TIMES@,
-# optimum @OPT@, ranking @RANK@, F(P1) @F@, @STICKS@ stick intervals, plausible.
+# As written (rounded values), `pneu fidelity --reading paper` gives RMSE 0.8755 s,
+# settling times [s] 1.65, 2.81, 2.21, 2.55, 2.11, 1.99, 3.37, 2.53, 2.28 (all settle),
+# optimum 1311, ranking P4 P3 P1 P2, F(P1) 1.94, P1 effect +0.50 s (larger A slower: the
+# flow-limited approach), 470 stick intervals (many short rests of the low-viscous
+# approach), plausible.  The study's own 12-start fit of this reading landed at 1.006 s.
 #
 # Provenance of each value:
 #   [read]           printed in the paper and legible in the OCR
