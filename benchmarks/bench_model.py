@@ -98,12 +98,23 @@ def simulate_lsoda(params: PlantParams, scenario: StepScenario, period_s: float 
 
 
 def timed(fn, repeat: int = 1) -> float:
-    best = float('inf')
+    """Best wall time [s] of ``repeat`` calls."""
+    return timed_both(fn, repeat)[0]
+
+
+def timed_both(fn, repeat: int = 1) -> tuple[float, float]:
+    """Best wall time and best CPU time of this process [s] of ``repeat`` calls.
+
+    On a shared machine the wall time includes the time other work holds the cores; the
+    CPU time is what the run itself costs, near the wall time of an idle machine.
+    """
+    best_wall = best_cpu = float('inf')
     for _ in range(repeat):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         fn()
-        best = min(best, time.perf_counter() - start)
-    return best
+        best_wall = min(best_wall, time.perf_counter() - start)
+        best_cpu = min(best_cpu, time.process_time() - start_cpu)
+    return best_wall, best_cpu
 
 
 def verdict(ok: bool) -> str:
@@ -115,14 +126,14 @@ def main() -> None:
     base = load_params('paper')
     scenario = StepScenario(setpoint_m=0.1, duration_s=5.0)
     simulate(base, StepScenario(0.1, 0.01))       # load the compiled kernel
-    single = timed(lambda: simulate(base, scenario), repeat=7)
+    single, single_cpu = timed_both(lambda: simulate(base, scenario), repeat=7)
     simulate(base, StepScenario(0.1, 0.01), substep_s=2.5e-5, rest_substep_s=2.5e-5)
     uniform = timed(lambda: simulate(base, scenario, substep_s=2.5e-5, rest_substep_s=2.5e-5),
                     repeat=3)
     l9 = l9_param_sets(base)
     full = factorial_param_sets(base)
     t_l9 = timed(lambda: simulate_batch(l9, scenario), repeat=3)
-    t_81 = timed(lambda: simulate_batch(full, scenario), repeat=2)
+    t_81, t_81_cpu = timed_both(lambda: simulate_batch(full, scenario), repeat=2)
     sample = full[::len(full) // BASELINE_SAMPLE][:BASELINE_SAMPLE]
     simulate_events(base, StepScenario(0.1, 0.01))   # load its compiled flow functions
     t_events = timed(lambda: [simulate_events(p, scenario) for p in sample]) / len(sample)
@@ -130,6 +141,7 @@ def main() -> None:
     t_lsoda = timed(lambda: [simulate_lsoda(p, scenario) for p in sample]) / len(sample)
     load_end = os.getloadavg()
     factor = scenario.duration_s / single
+    factor_cpu = scenario.duration_s / single_cpu
     ratio_lsoda = t_81 / (t_lsoda * len(full))
     ratio_events = t_81 / (t_events * len(full))
     print(f'load average (1 min) at start {load_start[0]:.2f}, at end {load_end[0]:.2f} '
@@ -137,13 +149,16 @@ def main() -> None:
     print(f'single 5 s step (paper, defaults):      {single * 1e3:8.1f} ms   '
           f'real-time factor {factor:6.1f}x   aim >= {AIM_REAL_TIME:.0f}x: '
           f'{verdict(factor >= AIM_REAL_TIME)}')
+    print(f'  the same on CPU time (idle estimate): {single_cpu * 1e3:8.1f} ms   '
+          f'real-time factor {factor_cpu:6.1f}x   aim >= {AIM_REAL_TIME:.0f}x: '
+          f'{verdict(factor_cpu >= AIM_REAL_TIME)}')
     print(f'same, uniform 25 us substeps:           {uniform * 1e3:8.1f} ms   '
           f'real-time factor {scenario.duration_s / uniform:6.1f}x   '
           f'(defaults {uniform / single:4.1f}x faster)')
     print(f'L9 batch, 9 runs of 5 s:                {t_l9:8.3f} s    '
           f'{t_l9 / 9 * 1e3:6.1f} ms per run')
     print(f'full factorial batch, 81 runs of 5 s:   {t_81:8.3f} s    '
-          f'{t_81 / 81 * 1e3:6.1f} ms per run')
+          f'{t_81 / 81 * 1e3:6.1f} ms per run   (CPU {t_81_cpu:.3f} s)')
     print(f'baseline LSODA rtol 1e-8 (regularised): {t_lsoda:8.3f} s per run '
           f'(sample of {len(sample)}), 81 runs ~ {t_lsoda * len(full):7.1f} s')
     print(f'baseline event reference DOP853 1e-9:   {t_events:8.3f} s per run '
