@@ -222,7 +222,8 @@ def good_csv(tmp_path):
     ('unknown name', ['--free', 'friction.grip_n'], "unknown free parameter 'friction.grip_n' "
                                                      '(allowed: friction.viscous_n_s_m'),
     ('bounds exclude start', ['--free', 'friction.coulomb_n', '--bounds',
-                              'friction.coulomb_n=50:100'], 'exclude its start value 30'),
+                              'friction.coulomb_n=50:100'],
+     f"exclude its start value {load_params('paper').cylinder_a.friction.coulomb_n:g}"),
     ('malformed bounds', ['--free', 'friction.coulomb_n', '--bounds', 'friction.coulomb_n=5'],
      'must read NAME=LO:HI'),
     # refused before the search, not when the search first reaches the impossible end
