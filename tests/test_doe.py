@@ -115,7 +115,9 @@ def test_a_failed_trial_is_reported_and_the_others_go_on(tmp_path):
                        on_progress=seen.append, plans=[broken, good])   # the bad one first
     by_key = {t.key: t for t in result.trials}
     assert not by_key['trial-3'].ok and 'supply_pressure_pa' in by_key['trial-3'].error
-    assert by_key['trial-1'].ok and by_key['trial-1'].settling_time_s is not None
+    # the good trial ran to its end and was analysed (with the paper preset it does not
+    # settle in 1 s: it counts as the run duration, flagged)
+    assert by_key['trial-1'].ok and by_key['trial-1'].response_s is not None
     assert not result.ok and not result.complete and result.analysis is None
     assert len(result.failures) == 1 and result.failures[0].startswith('trial-3')
     assert [p.done for p in seen] == [0, 1, 2] and seen[-1].failed == 1

@@ -22,7 +22,7 @@ from pneu_twin.run import AxisSeries  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
-DURATION_S = 1.5
+DURATION_S = 2.5   # A settles in it (1.99 s of a 2.5 s run with the paper preset)
 N_STEPS = int(round(DURATION_S / 1e-3))
 
 
@@ -60,7 +60,7 @@ def test_settling_time_matches_within_one_period(runs, reference):
     """Step figures of the graph's run (via pneu_twin.analysis) equal the simulation's."""
     analysis = pytest.importorskip('pneu_twin.analysis')
     want = analysis.analyse_run(reference.run()).steps[0]
-    assert want.a.settled, 'cylinder A settles inside the run (0.89 s for the paper preset)'
+    assert want.a.settled, 'cylinder A settles inside the run (1.99 s for the paper preset)'
     for run in runs:
         graph_run = dataclasses.replace(
             reference.run(), source='graph',

@@ -10,7 +10,7 @@ from pneu_twin.engine.store import TaskStore
 from pneu_twin.engine.sweep import run_sweep
 from pneu_twin.study.robust_study import RobustConfig, plan_study
 
-DURATION_S = 1.0
+DURATION_S = 2.0   # the 10 mm moves settle in it (1.37 s with the paper preset)
 
 
 def test_graph_runs_equal_offline_runs(tmp_path):

@@ -70,9 +70,10 @@ def test_noise_maps_onto_the_parameter_fields():
         assert after.friction.coulomb_n == before.friction.coulomb_n
         assert after.friction.stribeck_velocity_m_s == before.friction.stribeck_velocity_m_s
     scaled = apply_noise(base, outer_conditions(load_noise(), 'L9')[0])   # friction x 0.7
-    assert scaled.cylinder_a.friction.breakaway_n == pytest.approx(140.0, rel=1e-15)
-    assert scaled.cylinder_b.friction.coulomb_n == pytest.approx(21.0, rel=1e-15)
-    assert scaled.cylinder_b.friction.viscous_n_s_m == pytest.approx(70.0, rel=1e-15)
+    for field in ('breakaway_n', 'coulomb_n', 'viscous_n_s_m'):
+        for name in ('cylinder_a', 'cylinder_b'):
+            want = 0.7 * getattr(getattr(base, name).friction, field)
+            assert getattr(getattr(scaled, name).friction, field) == pytest.approx(want, rel=1e-15)
     assert scaled.cylinder_a.friction.seal_coefficient_m2 == base.cylinder_a.friction.seal_coefficient_m2
 
 
