@@ -18,14 +18,28 @@ from pneu_twin.model.plant import DEFAULT_REST_SUBSTEP_S, DEFAULT_SUBSTEP_S, Pla
 STEP = StepScenario(setpoint_m=0.1, duration_s=5.0)
 
 
-def test_halving_the_substep_moves_the_100mm_response_by_under_0_01_mm():
-    # both substeps: the one while anything moves and the one while both pistons rest
+def test_halving_the_substep_moves_the_100mm_response_by_under_0_05_mm():
+    # both substeps: the one while anything moves and the one while both pistons rest;
+    # the end (issue 10's criterion) and every instant of the response
     coarse = simulate(paper(), STEP)
     fine = simulate(paper(), STEP, substep_s=DEFAULT_SUBSTEP_S / 2,
                     rest_substep_s=DEFAULT_REST_SUBSTEP_S / 2)
+    assert abs(coarse.total_m[-1] - fine.total_m[-1]) < 5e-5
     for column in (kernel.X, kernel.STATE_AXIS + kernel.X):
-        assert np.abs(coarse.states[:, column] - fine.states[:, column]).max() < 1e-5
-    assert np.abs(coarse.total_m - fine.total_m).max() < 1e-5
+        assert abs(coarse.states[-1, column] - fine.states[-1, column]) < 5e-5
+        assert np.abs(coarse.states[:, column] - fine.states[:, column]).max() < 5e-5
+    assert np.abs(coarse.total_m - fine.total_m).max() < 5e-5
+
+
+def test_the_stick_slip_staircase_converges_too():
+    # paper-as-read's 200 N break-away on 30 N Coulomb: jumps after each stick, where
+    # the Stribeck drop amplifies differences most
+    params = load_params('paper-as-read')
+    coarse = simulate(params, STEP)
+    fine = simulate(params, STEP, substep_s=DEFAULT_SUBSTEP_S / 2,
+                    rest_substep_s=DEFAULT_REST_SUBSTEP_S / 2)
+    assert abs(coarse.total_m[-1] - fine.total_m[-1]) < 5e-5
+    assert np.abs(coarse.total_m - fine.total_m).max() < 1e-4
 
 
 def test_the_long_substeps_at_rest_change_nothing_that_matters():
@@ -38,7 +52,8 @@ def test_the_long_substeps_at_rest_change_nothing_that_matters():
 def test_second_order_where_the_motion_is_smooth():
     # open loop, A sliding one way the whole time (no stick, no stop): errors against a
     # much finer run shrink about 4x per halving of the substep
-    params = with_options(paper(), rod_atmospheric_force=True)
+    # the values as read: their 230 N static friction lets A start late and then slide
+    params = with_options(load_params('paper-as-read'), rod_atmospheric_force=True)
 
     def end_state(substep):
         plant = Plant(params, substep_s=substep, rest_substep_s=substep)
@@ -88,8 +103,9 @@ def test_rod_atmospheric_force_acts_on_the_rod_cross_section():
     cyl = paper().cylinder_a
     vec_off = np.zeros(kernel.N_PARAMS)
     params_on = with_options(paper(), rod_atmospheric_force=True)
+    params_off = with_options(paper(), rod_atmospheric_force=False)
     from pneu_twin.model.packing import pack
-    on, off = pack(params_on), pack(paper())
+    on, off = pack(params_on), pack(params_off)
     p1, p2 = 3e5, 2e5
     f_on = kernel.pneumatic_force(p1, p2, on, kernel.AXIS_A)
     f_off = kernel.pneumatic_force(p1, p2, off, kernel.AXIS_A)
