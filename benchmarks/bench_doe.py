@@ -1,5 +1,7 @@
-"""`pneu doe` benchmark: the nine L9 trials through ROS (5 s each) with 1 and 2 jobs,
-and the 81-run offline full-factorial check.
+"""`pneu doe` benchmark: the nine L9 trials through ROS (5 s each), composed (the
+default: each graph one process) with 1 and 2 jobs against one process per node
+(`--processes`, the baseline) with 2 jobs, and the 81-run offline full-factorial check.
+Aim (issue 12): the nine trials composed in under 20 s.
 
 Each `pneu doe` runs in a fresh temporary folder (nothing to resume) with
 --no-confirm --no-factorial, so the figure is the trials alone (graph runs, bag
@@ -29,12 +31,16 @@ def _isolate() -> object | None:
     return lease
 
 
-def time_doe(jobs: int) -> tuple[float, int]:
+AIM_S = 20.0
+
+
+def time_doe(jobs: int, processes: bool = False) -> tuple[float, int]:
     with tempfile.TemporaryDirectory(prefix='bench-doe-') as folder:
         start = time.monotonic()
         done = subprocess.run([sys.executable, '-m', 'pneu_twin.cli', 'doe', '--out', folder,
                                '--jobs', str(jobs), '--duration', str(DURATION_S),
-                               '--no-confirm', '--no-factorial'],
+                               '--no-confirm', '--no-factorial']
+                              + (['--processes'] if processes else []),
                               capture_output=True, text=True, env=os.environ.copy())
         wall_s = time.monotonic() - start
         if done.returncode != 0:
@@ -63,13 +69,19 @@ def main() -> None:
     print(f'load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores', flush=True)
     time_factorial()
     walls = {}
-    for jobs in (1, 2):
-        wall_s, status = time_doe(jobs)
-        walls[jobs] = wall_s
-        print(f'pneu doe, 9 trials x {DURATION_S:g} s through ROS, --jobs {jobs}: {wall_s:.1f} s '
-              f'wall ({wall_s / 9:.1f} s per trial){"" if status == 0 else f"; EXIT {status}"}; '
-              f'load average now {os.getloadavg()[0]:.2f}', flush=True)
-    print(f'speed-up with 2 jobs: {walls[1] / walls[2]:.2f}x')
+    for jobs, processes in ((1, False), (2, False), (2, True)):
+        wall_s, status = time_doe(jobs, processes)
+        walls[jobs, processes] = wall_s
+        mode = 'a process per node (--processes)' if processes else 'composed'
+        aim = '' if processes else f' (aim < {AIM_S:g} s)'
+        print(f'pneu doe, 9 trials x {DURATION_S:g} s through ROS, {mode}, --jobs {jobs}: '
+              f'{wall_s:.1f} s wall{aim} ({wall_s / 9:.1f} s per trial)'
+              f'{"" if status == 0 else f"; EXIT {status}"}; load average now '
+              f'{os.getloadavg()[0]:.2f}', flush=True)
+    best = min(walls[1, False], walls[2, False])
+    print(f'composed vs processes (2 jobs each): {walls[2, True] / walls[2, False]:.2f}x faster; '
+          f'best composed {best:.1f} s (aim < {AIM_S:g} s); 2 jobs composed vs 1: '
+          f'{walls[1, False] / walls[2, False]:.2f}x')
 
 
 if __name__ == '__main__':

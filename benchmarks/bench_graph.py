@@ -4,7 +4,10 @@
    executor as the nodes), before and after the lock-step run - the transport's own limit, measured in the run;
 2. lock-step: the real graph (plant, two controllers, splitter; separate processes)
    for a 5 s scenario of the 0 -> 100 mm step; steps/s from the plant's summary
-   (one step = the plant's two states out, two commands back);
+   (one step = the plant's two states out, two commands back; counted from the first
+   step, so start-up is left out); then the same nodes composed (``pneu launch
+   --composed``: one process, one executor), with the EventsExecutor and with the
+   SingleThreadedExecutor, without and with the recorder; aim >= 5x real time;
 3. real time: the same graph with the 1 ms wall-clock loop for 3 s; the plant's
    achieved period and the delay from a state's publication to the plant's receipt
    of the command answering it (p50/p99);
@@ -94,6 +97,28 @@ def raw_round_trips() -> float:
         child.send_signal(2)
         child.wait(10)
     return float(re.search(r'rate ([\d.]+)', out).group(1))
+
+
+COMPOSED_AIM = 5.0     # x real time at 1 ms, lock-step, composed (issue 12)
+
+
+def run_composed(duration_s: float, executor: str, record: bool = False) -> str:
+    """A composed lock-step scenario (``pneu launch --composed``); the plant's summary line."""
+    import tempfile
+    with tempfile.TemporaryDirectory(prefix='bench-composed-') as folder:
+        args = [sys.executable, '-m', 'pneu_twin.cli', 'launch', '--composed', '--sim-time',
+                '--setpoint', '0.1', '--duration', str(duration_s), '--executor', executor]
+        if record:
+            args += ['--record', os.path.join(folder, 'bench.mcap')]
+        done = subprocess.run(args, capture_output=True, text=True, env=os.environ.copy(),
+                              timeout=600)
+    if done.returncode != 0:
+        raise RuntimeError(f'composed run failed ({done.returncode}):\n{done.stdout[-3000:]}')
+    return next(line for line in done.stdout.splitlines() if '[plant] lockstep summary' in line)
+
+
+def steps_per_s(line: str) -> float:
+    return float(re.search(r'([\d.]+) steps/s', line).group(1))
 
 
 def run_graph(sim_time: bool, duration_s: float, plant_parameters: dict | None = None) -> str:
@@ -188,7 +213,7 @@ def discovery_figures() -> None:
         child.wait(10)
 
 
-def main() -> None:
+def main(lockstep_only: bool = False) -> None:
     from pneu_twin.domain import claim_domain
     lease = claim_domain()
     os.environ.update(lease.env())
@@ -196,13 +221,23 @@ def main() -> None:
     raw = raw_round_trips()
     print(f'raw rclpy round trip between two processes: {raw:.0f} /s', flush=True)
     line = run_graph(True, LOCKSTEP_S)
-    rate = float(re.search(r'([\d.]+) steps/s', line).group(1))
+    rate = steps_per_s(line)
     raw_after = raw_round_trips()
     print(f'raw round trip again, after the lock-step run: {raw_after:.0f} /s', flush=True)
     raw = (raw + raw_after) / 2
     print(f'lock-step, {LOCKSTEP_S:g} s scenario: {rate:.0f} steps/s = {rate / raw:.2f} of the raw '
           f'round trip (mean of both), {rate / 1000:.2f} x real time at 1 ms', flush=True)
     print(f'  {line.split("] ", 1)[-1]}')
+    for executor in ('events', 'single'):
+        for record in (False, True):
+            composed = steps_per_s(run_composed(LOCKSTEP_S, executor, record))
+            print(f'lock-step composed ({executor} executor{", with the recorder" if record else ""}): '
+                  f'{composed:.0f} steps/s = {composed / 1000:.2f} x real time at 1 ms '
+                  f'(aim >= {COMPOSED_AIM:g}x), {composed / rate:.2f}x the processes, '
+                  f'{composed / raw:.2f} of the raw round trip; load {os.getloadavg()[0]:.2f}',
+                  flush=True)
+    if lockstep_only:
+        return
     line = run_graph(False, REALTIME_S)
     print(f'real time, {REALTIME_S:g} s: {line.split("summary: ", 1)[-1]}', flush=True)
     command_timeout_figures()
@@ -215,6 +250,8 @@ if __name__ == '__main__':
         pong()
     elif '--ping' in sys.argv:
         ping()
+    elif '--lockstep-only' in sys.argv:     # parts 1 and 2 alone
+        main(lockstep_only=True)
     elif '--timeout-only' in sys.argv:      # parts 4 and 5 alone
         from pneu_twin.domain import claim_domain
         lease = claim_domain()   # held (the lock file) until the process exits

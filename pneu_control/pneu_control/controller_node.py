@@ -20,6 +20,7 @@ rival it logs one line naming the ``ROS_DOMAIN_ID`` and exits 3.
 from __future__ import annotations
 
 import sys
+from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
@@ -48,8 +49,10 @@ def _check_gain(value) -> str | None:
 class ControllerNode(Node):
     """P controller of one valve; see the module docstring."""
 
-    def __init__(self) -> None:
-        super().__init__('pneu_controller')
+    def __init__(self, **kwargs: Any) -> None:
+        """:param kwargs: passed to ``rclpy.node.Node`` (a composed graph gives ``context``,
+            ``cli_args`` with the node's name and parameters)."""
+        super().__init__('pneu_controller', **kwargs)
         # registered before the declarations, so start-up values are checked too
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.declare_parameter('axis', 'a', ParameterDescriptor(

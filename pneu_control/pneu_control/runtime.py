@@ -34,6 +34,7 @@ import signal
 import socket
 import sys
 import threading
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -114,21 +115,40 @@ class StopWatchdog:
 class StopSignals:
     """SIGINT and SIGTERM as a request to stop (:meth:`done`), checked by the spin loop.
 
+    Shared by the node mains (:func:`run_node`, the plant's ``main``), the recorder
+    (:class:`pneu_twin.recorder_node.StopRequest`: a second signal only counts, so its
+    drain can skip the backlog) and the composed graph (:mod:`pneu_twin.composed`).
+
     :param name: the node's name; with it a :class:`StopWatchdog` guards the stop.
+    :param signals: the signals that ask for a stop.
+    :param second_raises: a second signal raises KeyboardInterrupt (stop now); else
+        it is only counted (:attr:`count`).
+    :param watchdog_on_signal: the watchdog's deadline starts at the first signal;
+        else only at :meth:`cleanup_started` (a process that has work to finish after
+        the signal, such as a composed graph whose recorder drains).
     """
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
-    def __init__(self, name: str | None = None) -> None:
+    def __init__(self, name: str | None = None, signals: Sequence[int] = SIGNALS,
+                 second_raises: bool = True, watchdog_on_signal: bool = True) -> None:
         self.signum: int | None = None
-        self._previous = {s: signal.signal(s, self._handle) for s in self.SIGNALS}
-        self._watchdog = None if name is None else StopWatchdog(name, signals=self.SIGNALS)
+        self.at_ns: int | None = None     # wall-clock time of the first signal [ns]
+        self.count = 0                    # stop signals received
+        self._second_raises = second_raises
+        self._previous = {s: signal.signal(s, self._handle) for s in signals}
+        self._watchdog = None if name is None else StopWatchdog(
+            name, signals=tuple(signals) if watchdog_on_signal else ())
 
     def _handle(self, signum: int, frame: Any) -> None:
         del frame
+        self.count += 1
         if self.signum is not None:
-            raise KeyboardInterrupt
+            if self._second_raises:
+                raise KeyboardInterrupt
+            return
         self.signum = signum
+        self.at_ns = time.time_ns()
 
     def done(self) -> bool:
         return self.signum is not None

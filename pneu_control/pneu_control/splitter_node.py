@@ -19,6 +19,7 @@ echoing the stamp is the splitter's acknowledgement, which ``pneu setpoint`` wai
 from __future__ import annotations
 
 import sys
+from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
@@ -35,8 +36,10 @@ DEFAULTS = {'ratio_a': 0.9, 'stroke_a_m': 0.3, 'stroke_b_m': 0.2}
 class SplitterNode(Node):
     """See the module docstring."""
 
-    def __init__(self) -> None:
-        super().__init__('pneu_splitter')
+    def __init__(self, **kwargs: Any) -> None:
+        """:param kwargs: passed to ``rclpy.node.Node`` (a composed graph gives ``context``,
+            ``cli_args`` with the node's name and parameters)."""
+        super().__init__('pneu_splitter', **kwargs)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.declare_parameter('ratio_a', DEFAULTS['ratio_a'], ParameterDescriptor(
             description='share of a move given to cylinder A', additional_constraints='in (0, 1)',

@@ -46,7 +46,12 @@ class NodeSpec:
     def argv(self, lifeline: bool = True) -> list[str]:
         """The command line; with ``lifeline`` run under :mod:`pneu_twin.lifeline`."""
         wrapper = ['-m', 'pneu_twin.lifeline', self.module] if lifeline else ['-m', self.module]
-        args = [sys.executable, '-u', *wrapper, '--ros-args', '-r', f'__node:={self.name}']
+        return [sys.executable, '-u', *wrapper, *self.ros_args()]
+
+    def ros_args(self) -> list[str]:
+        """``--ros-args -r __node:=NAME -p k:=v ...``: the node's name and parameters, for
+        a process's command line or a composed node's ``cli_args`` (parsed alike by rcl)."""
+        args = ['--ros-args', '-r', f'__node:={self.name}']
         for key, value in self.parameters.items():
             args += ['-p', f'{key}:={ros_value(value)}']
         return args

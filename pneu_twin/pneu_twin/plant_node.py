@@ -53,6 +53,7 @@ import dataclasses
 import math
 import sys
 import time
+from typing import Any
 
 import numpy as np
 import rclpy
@@ -127,8 +128,10 @@ def _float_range(low: float, high: float) -> list[FloatingPointRange]:
 class PlantNode(Node):
     """See the module docstring."""
 
-    def __init__(self) -> None:
-        super().__init__('pneu_plant')
+    def __init__(self, **kwargs: Any) -> None:
+        """:param kwargs: passed to ``rclpy.node.Node`` (a composed graph gives ``context``,
+            ``cli_args`` with the node's name and parameters)."""
+        super().__init__('pneu_plant', **kwargs)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._declare_parameters()
         get = lambda name: self.get_parameter(name).value  # noqa: E731
@@ -529,6 +532,12 @@ class PlantNode(Node):
                 f'refused {self.refused_commands}, overruns {self.overruns} '
                 f'({self.unpublished_states} states integrated but not published)')
 
+    def wrap_up(self, stopped: bool) -> None:
+        """After the spin: a run that ended as asked (its duration, no stop signal, no
+        rival) waits for its last states to be acknowledged, so readers have them."""
+        if self.done.done() and self.conflict is None and not stopped:
+            self.flush()
+
     def flush(self, timeout_s: float = 2.0) -> None:
         """Wait (bounded) until the subscribers acknowledged the last states."""
         for pub in self._state_pubs.values():
@@ -548,8 +557,7 @@ def main(args=None) -> int:
         return 1
     try:
         spin(node, until=AnyDone(node.done, stop, node.guard and node.guard.failed))
-        if node.done.done() and node.conflict is None and not stop.done():
-            node.flush()
+        node.wrap_up(stopped=stop.done())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

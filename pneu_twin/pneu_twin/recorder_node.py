@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import functools
 import importlib
-import signal
 import time
 from collections.abc import Sequence
 from datetime import datetime
@@ -49,13 +48,14 @@ from typing import Any
 
 import rclpy
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from pneu_control.qos import SETPOINT_INPUT_QOS
+from pneu_control.runtime import StopSignals
 from pneu_twin.bag import TOPICS_BY_NAME, TWIN_TOPICS, BagWriter, OfferedQos
 from pneu_twin.bag.cdr import CLOCK, CYLINDER_STATE
 from pneu_twin.bag.delivery import StampGaps, TopicDelivery
@@ -217,6 +217,25 @@ class Recorder(Node):
         counts = self.writer.close(self.losses())
         return {topic: counts.get(topic, 0) for topic in self.topics}
 
+    def conclude(self) -> tuple[str, dict[str, int], str]:
+        """Close the file (if not yet) and say what it holds: the end of every recording,
+        in its own process (:func:`record`) or in a composed graph.
+
+        :returns: (file written, messages per topic, the per-topic report to print).
+        :raises RecordingFailed: when a write failed; the file holds what was written
+            before, readable up to its last complete chunk.
+        """
+        counts = self.finish()
+        report = format_counts(counts, self.losses(),
+                               {t: g.missing() for t, g in self.stamp_gaps.items()})
+        error = self.writer.error
+        if error is not None:
+            raise RecordingFailed(
+                f'writing {self.path} failed: {error.strerror or error} (errno {error.errno}); '
+                f'the recording stopped there, and the file is readable up to its last '
+                f'complete chunk ({self.writer.dropped} messages not written)')
+        return str(self.path), counts, report
+
     def destroy_node(self) -> None:
         self.finish()
         super().destroy_node()
@@ -242,35 +261,22 @@ def format_counts(counts: dict[str, int], losses: dict[str, TopicLoss] | None = 
     return '\n'.join(lines)
 
 
-class StopRequest:
+class StopRequest(StopSignals):
     """SIGINT and SIGTERM as a request to stop, not an immediate shutdown.
 
     rclpy's own handlers shut the context down at the signal, and whatever DDS has
     received but the node has not yet taken is lost with it: a recorder lagging a
     1 kHz graph by a second would drop a second of every topic.  These handlers only
-    note the time; the recorder then takes that backlog and closes the file.  A second
-    signal means: stop now.
+    note the time (:attr:`at_ns`); the recorder then takes that backlog and closes the
+    file.  A second signal means: stop now (it is counted, :attr:`count`, and
+    :func:`drain` ends).  The handling is the nodes' :class:`StopSignals`.
     """
 
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
     def __init__(self) -> None:
-        self.at_ns: int | None = None    # wall-clock time of the first signal [ns]
-        self.count = 0
-        self._previous = {s: signal.signal(s, self._handle) for s in self.SIGNALS}
-
-    def _handle(self, signum: int, frame: Any) -> None:
-        del signum, frame
-        self.count += 1
-        if self.at_ns is None:
-            self.at_ns = time.time_ns()
-
-    def restore(self) -> None:
-        for signum, handler in self._previous.items():
-            signal.signal(signum, handler)
+        super().__init__(second_raises=False)
 
 
-def drain(node: Recorder, executor: SingleThreadedExecutor, stop: StopRequest) -> None:
+def drain(node: Recorder, executor: Executor, stop: StopSignals) -> None:
     """Take what DDS had received, or had in flight, when the stop was asked for.
 
     Ends after ``DRAIN_QUIET_S`` without a message (a graph that has stopped), at a
@@ -333,16 +339,7 @@ def record(parameter_overrides: Sequence[Parameter] = (),
         stop.restore()
         node.destroy_node()
         rclpy.try_shutdown()
-    counts = node.finish()
-    report = format_counts(counts, node.losses(),
-                           {t: g.missing() for t, g in node.stamp_gaps.items()})
-    error = node.writer.error
-    if error is not None:
-        raise RecordingFailed(
-            f'writing {node.path} failed: {error.strerror or error} (errno {error.errno}); '
-            f'the recording stopped there, and the file is readable up to its last '
-            f'complete chunk ({node.writer.dropped} messages not written)')
-    return str(node.path), counts, report
+    return node.conclude()
 
 
 def main(args: Sequence[str] | None = None) -> None:

@@ -54,10 +54,13 @@ class LatchedSetpoint:
     :param stamp_ns: header stamp [ns] on the run's clock; ``None`` stamps the wall
         time now (unique per call, which is what the splitter's echo is matched by).
         A lock-step run passes 1 ns: the setpoint applies from state 0.
+    :param context: an initialised rclpy context to join (a composed graph's);
+        None: a context of its own.  With a given context the caller spins
+        :attr:`node`, and :meth:`wait_applied` is not available.
     """
 
     def __init__(self, position_m: float, node_name: str = 'pneu_setpoint',
-                 stamp_ns: int | None = None) -> None:
+                 stamp_ns: int | None = None, context=None) -> None:
         if not math.isfinite(position_m):
             raise ValueError(f'setpoint position = {position_m!r} must be finite')
         import rclpy
@@ -67,12 +70,18 @@ class LatchedSetpoint:
 
         from pneu_control.qos import AXES, SETPOINT_QOS, SETPOINT_TOPIC, axis_setpoint_topic
         from pneu_interfaces.msg import Setpoint
-        self._context = Context()
-        rclpy.init(context=self._context, args=[])
+        # own context (and so own DDS participant) unless one is given: a composed graph
+        # passes its own, and spins :attr:`node` in its executor
+        self._own_context = context is None
+        self._context = Context() if context is None else context
+        if self._own_context:
+            rclpy.init(context=self._context, args=[])
         self._node = Node(node_name, context=self._context,
                           enable_rosout=False, start_parameter_services=False)
-        self._executor = SingleThreadedExecutor(context=self._context)
-        self._executor.add_node(self._node)
+        self._executor = None
+        if self._own_context:
+            self._executor = SingleThreadedExecutor(context=self._context)
+            self._executor.add_node(self._node)
         msg = Setpoint()
         if stamp_ns is None:    # issued now, on this process's (wall) clock
             msg.header.stamp = self._node.get_clock().now().to_msg()
@@ -110,6 +119,8 @@ class LatchedSetpoint:
             ``/pneu/setpoint`` (a recorder) to acknowledge the sample [s]; a reader
             that has not is counted, not waited for: the splitter has the setpoint.
         """
+        if self._executor is None:
+            raise RuntimeError('wait_applied needs the client\'s own context')
         start = time.monotonic()
         deadline = start + timeout_s
         splitters = 0
@@ -141,8 +152,15 @@ class LatchedSetpoint:
         left = max(0.0, deadline - time.monotonic())
         return bool(self._pub.wait_for_all_acked(Duration(seconds=left)))
 
+    @property
+    def node(self):
+        """The client's rclpy node (to be spun by the owner of a given context)."""
+        return self._node
+
     def close(self) -> None:
         import rclpy
-        self._executor.shutdown()
+        if self._executor is not None:
+            self._executor.shutdown()
         self._node.destroy_node()
-        rclpy.try_shutdown(context=self._context)
+        if self._own_context:
+            rclpy.try_shutdown(context=self._context)

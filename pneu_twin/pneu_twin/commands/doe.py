@@ -9,6 +9,8 @@ simulation of the same sizes.  Writes DIR/trials.csv (the `pneu taguchi` layout)
 DIR/study.json, DIR/report.md and DIR/main-effects.png; prints the report (or the
 JSON with --json); progress goes to stderr.
 
+Each graph runs composed (its nodes in one process, one executor: `pneu launch
+--composed`); --processes runs one process per node instead (the same bags).
 Trials run up to --jobs at a time, each graph in its own ROS_DOMAIN_ID.  Rerun with
 the same DIR to resume: a trial whose bag and result match its parameters is not run
 again.  A trial that does not settle within the run counts as the run duration
@@ -32,7 +34,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f'study folder (default {DEFAULT_OUT}); reused to resume')
     parser.add_argument('--json', action='store_true', help='print study.json instead of the report')
     parser.add_argument('--jobs', type=int, default=1, metavar='N',
-                        help='trials run in parallel (default 1); each graph is 5 processes')
+                        help='trials run in parallel (default 1); each graph is one process')
+    parser.add_argument('--processes', action='store_true',
+                        help='run each graph as one process per node (as `make demo`) instead '
+                             'of composed in one process; the same bags')
     parser.add_argument('--params', default='paper', metavar='FILE',
                         help="base parameters: preset name or YAML file (default 'paper'); "
                              'the L9 levels replace its four sizes')
@@ -132,10 +137,11 @@ def run(args: argparse.Namespace) -> int:
     config = StudyConfig(out=args.out, params=args.params,
                          scenario=Scenario(args.setpoint, args.duration), jobs=args.jobs,
                          trials=trials, confirm=not args.no_confirm,
-                         factorial=not args.no_factorial)
+                         factorial=not args.no_factorial, composed=not args.processes)
     progress = _ProgressLine()
     progress.stage(f'L9 study in {args.out}: {len(trials) if trials else 9} trials through the '
-                   f'graph, {args.duration:g} s each, {args.jobs} at a time')
+                   f'{"graph (a process per node)" if args.processes else "composed graph"}, '
+                   f'{args.duration:g} s each, {args.jobs} at a time')
     result = run_study(config, on_progress=progress, on_stage=progress.stage)
     if args.json:
         print((args.out / 'study.json').read_text(), end='')

@@ -45,6 +45,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='also run the recorder node, writing this MCAP file')
     parser.add_argument('--period', type=float, default=1e-3, metavar='S',
                         help='control period [s] (default 0.001)')
+    parser.add_argument('--composed', action='store_true',
+                        help='run every node in this one process with one executor (as ROS 2 '
+                             'composition does); default: one process per node')
+    # which executor spins a composed graph (for the benchmark's comparison)
+    parser.add_argument('--executor', default=None, help=argparse.SUPPRESS)
 
 
 EXIT_SIGNALS = {signal.SIGTERM: 130, signal.SIGHUP: 129}
@@ -98,8 +103,14 @@ def conflict_report(launcher, domain_id: int) -> str | None:
     """One line when a node stopped because another twin shares the domain."""
     from pneu_control.graph_guard import CONFLICT_EXIT
     who = [n.name for n in launcher.nodes.values() if n.returncode == CONFLICT_EXIT]
-    if not who:
-        return None
+    return conflict_line(domain_id, who) if who else None
+
+
+def conflict_line(domain_id: int, who) -> str:
+    """The one line of a run void because another twin shares the domain.
+
+    :param who: names of the nodes that found the rival.
+    """
     return (f'[launch] error: another twin graph shares ROS_DOMAIN_ID {domain_id} '
             f'(seen by {", ".join(who)}); its data and ours are mixed, this run is void: '
             'stop the other one or set a free ROS_DOMAIN_ID')
@@ -150,6 +161,11 @@ def run(args: argparse.Namespace) -> int:
                              duration_s=args.duration or 0.0,
                              wait_for_setpoint=args.sim_time and args.setpoint is not None,
                              record=args.record, plant_parameters={'period_s': args.period})
+    if args.composed:
+        try:
+            return run_composed_graph(args, specs, domain)
+        finally:
+            domain.release()
     launcher = Launcher(out=sys.stdout)
     setpoint = None
     previous = {s: signal.signal(s, _raise_stop) for s in EXIT_SIGNALS}
@@ -203,3 +219,34 @@ def run(args: argparse.Namespace) -> int:
         print(f'[launch] nodes exited with errors: {bad}', flush=True)
         status = 1
     return status
+
+
+def run_composed_graph(args: argparse.Namespace, specs, domain: DomainChoice) -> int:
+    """``--composed``: the same nodes in this process (:mod:`pneu_twin.composed`); the
+    same lines and exit statuses as the processes' launcher."""
+    import os
+    from pneu_twin.composed import DEFAULT_EXECUTOR, EXECUTORS, run_composed
+
+    if args.executor not in (None, *EXECUTORS):
+        raise UsageError(f'--executor {args.executor!r} must be one of {", ".join(EXECUTORS)}')
+
+    # node logs on stdout, like the launcher's merged child output (read at rclpy.init)
+    os.environ.setdefault('RCUTILS_LOGGING_USE_STDOUT', '1')
+    os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+    started = (lambda: print(f'[launch] setpoint {args.setpoint:g} m published (latched)',
+                             flush=True)) if args.setpoint is not None else None
+    outcome = run_composed(specs, setpoint_m=args.setpoint,
+                           setpoint_stamp_ns=FIRST_INSTANT_NS if args.sim_time else None,
+                           executor=args.executor or DEFAULT_EXECUTOR, on_started=started)
+    for line in outcome.errors:
+        print(f'[launch] {line}', flush=True)
+    if outcome.ended == 'conflict':
+        print(conflict_line(domain.domain_id, outcome.conflicts), flush=True)
+        return 1
+    if outcome.ended == 'stopped':
+        print('[launch] interrupted; stopping the nodes', flush=True)
+        return 129 if outcome.signum == signal.SIGHUP else 130
+    if outcome.ended == 'done':
+        print('[launch] scenario done; stopping the other nodes', flush=True)
+        return 0
+    return 1

@@ -2,11 +2,12 @@
 
 Each trial is one ``pneu launch --sim-time`` in a child process (plant, controllers,
 splitter, recorder: lock-step sim time, so the run is deterministic), with its own
-``ROS_DOMAIN_ID`` claimed by :func:`pneu_twin.domain.claim_domain`.  A child process
-rather than :class:`~pneu_twin.launcher.Launcher` in this one: the latched setpoint is
-published by an rclpy context, which takes its domain from the environment of the
-process, so two trials in parallel need two processes anyway; and a trial that hangs
-or crashes cannot take the study with it.
+``ROS_DOMAIN_ID`` claimed by :func:`pneu_twin.domain.claim_domain`.  By default the
+graph is composed (``--composed``: every node in that one child process, one executor;
+the same bag to the bit, several times faster); ``composed=False`` runs one process
+per node.  A child process rather than a graph in this one: the rclpy context takes
+its domain from the environment of the process, so two trials in parallel need two
+processes anyway; and a trial that hangs or crashes cannot take the study with it.
 
 Files per trial, in the study folder (``KEY`` = ``trial-N`` or ``confirmation``):
 
@@ -235,11 +236,12 @@ def _analyse_bag(plan: TrialPlan, bag: Path, scenario: Scenario, wall_s: float,
         params_sha256=digest, number=plan.number, attempts=attempts)
 
 
-def _launch_command(paths: Mapping[str, Path], scenario: Scenario) -> list[str]:
+def _launch_command(paths: Mapping[str, Path], scenario: Scenario,
+                    composed: bool = True) -> list[str]:
     return [sys.executable, '-u', '-m', 'pneu_twin.cli', 'launch', '--sim-time',
             '--params', str(paths['yaml']), '--setpoint', repr(scenario.setpoint_m),
             '--duration', repr(scenario.duration_s), '--period', repr(scenario.period_s),
-            '--record', str(paths['mcap'])]
+            '--record', str(paths['mcap'])] + (['--composed'] if composed else [])
 
 
 def _stop(proc: subprocess.Popen) -> None:
@@ -258,10 +260,14 @@ MAX_ATTEMPTS = 3
 lock-step run is deterministic, so a rerun is the same run)."""
 
 
-def run_trial(folder: Path, plan: TrialPlan, scenario: Scenario) -> TrialResult:
+def run_trial(folder: Path, plan: TrialPlan, scenario: Scenario,
+              composed: bool = True) -> TrialResult:
     """Run one trial through the graph (unless finished before) and analyse its bag.
 
     Never raises for a trial's own failure: the result says what went wrong.
+
+    :param composed: the graph's nodes in one process (else one process per node);
+        the bag is the same either way, so a finished trial resumes in both.
     """
     finished = load_finished(folder, plan, scenario)
     if finished is not None:
@@ -273,7 +279,7 @@ def run_trial(folder: Path, plan: TrialPlan, scenario: Scenario) -> TrialResult:
         return TrialResult(plan.key, plan.levels, False, number=plan.number,
                            error=f'cannot write {paths["yaml"]}: {error.strerror or error}')
     for attempt in range(1, MAX_ATTEMPTS + 1):
-        result = _attempt(paths, plan, scenario, attempt)
+        result = _attempt(paths, plan, scenario, attempt, composed)
         if not isinstance(result, IncompleteBag):
             return result
     return TrialResult(plan.key, plan.levels, False, number=plan.number, attempts=MAX_ATTEMPTS,
@@ -281,7 +287,7 @@ def run_trial(folder: Path, plan: TrialPlan, scenario: Scenario) -> TrialResult:
 
 
 def _attempt(paths: Mapping[str, Path], plan: TrialPlan, scenario: Scenario,
-             attempt: int) -> TrialResult | IncompleteBag:
+             attempt: int, composed: bool = True) -> TrialResult | IncompleteBag:
     from ..domain import claim_domain
 
     digest = params_hash(plan.params, scenario)
@@ -294,7 +300,7 @@ def _attempt(paths: Mapping[str, Path], plan: TrialPlan, scenario: Scenario,
     start = time.monotonic()
     try:
         with open(paths['log'], 'a' if attempt > 1 else 'w') as log:
-            proc = subprocess.Popen(_launch_command(paths, scenario), stdout=log,
+            proc = subprocess.Popen(_launch_command(paths, scenario, composed), stdout=log,
                                     stderr=subprocess.STDOUT, text=True,
                                     env={**os.environ, **lease.env()})
             try:
@@ -337,13 +343,15 @@ def _last_error(log: Path) -> str:
 
 
 def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: Scenario, jobs: int = 1,
-               on_progress: Callable[[Progress], None] | None = None) -> list[TrialResult]:
+               on_progress: Callable[[Progress], None] | None = None,
+               composed: bool = True) -> list[TrialResult]:
     """Run ``plans`` with up to ``jobs`` graphs at once; results in plan order.
 
     :param folder: the study folder (must exist).
     :param jobs: graphs run in parallel, >= 1; each in its own ROS domain.
     :param on_progress: called (from worker threads, one at a time) at the start and
         after each trial.
+    :param composed: each graph in one process (default), else one process per node.
     """
     if jobs < 1:
         raise ValueError(f'jobs = {jobs!r} must be >= 1')
@@ -369,7 +377,7 @@ def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: Scenario, job
         on_progress(Progress(done, len(plans), failed, elapsed, left, last))
 
     def work(index: int) -> None:
-        result = run_trial(folder, plans[index], scenario)
+        result = run_trial(folder, plans[index], scenario, composed)
         with lock:
             results[index] = result
             if result.wall_s > 0:

@@ -34,6 +34,8 @@ class StudyConfig:
         no analysis (the design is incomplete).
     :param confirm: run the confirmation at the predicted optimum.
     :param factorial: run the 81-combination offline check.
+    :param composed: each graph's nodes in one process (``pneu launch --composed``);
+        False: one process per node (``pneu doe --processes``).
     """
 
     out: Path
@@ -43,6 +45,7 @@ class StudyConfig:
     trials: tuple[int, ...] | None = None
     confirm: bool = True
     factorial: bool = True
+    composed: bool = True
 
 
 @dataclass(frozen=True)
@@ -120,7 +123,7 @@ def _confirm(config: StudyConfig, base, analysis, trials: Sequence[TrialResult]
                             error_s=trial.response_s - prediction.response,
                             source=f'trial {trial.number} of the design'), None, None
     plan = TrialPlan('confirmation', levels, sized_params(base, levels, 'confirmation').to_dict())
-    result = run_trial(config.out, plan, config.scenario)
+    result = run_trial(config.out, plan, config.scenario, config.composed)
     if not result.ok:
         return Confirmation(**common, measured_s=None, settled=False, error_s=None,
                             source='graph run', failure=result.error), plan, result
@@ -144,7 +147,8 @@ def run_study(config: StudyConfig, on_progress: Callable[[Progress], None] | Non
     config.out.mkdir(parents=True, exist_ok=True)
     base = load_params(config.params)
     plans = list(plans) if plans is not None else plan_l9(base, config.trials)
-    trials = run_trials(config.out, plans, config.scenario, config.jobs, on_progress)
+    trials = run_trials(config.out, plans, config.scenario, config.jobs, on_progress,
+                        composed=config.composed)
     failures = [f'{t.key}: {t.error}' for t in trials if not t.ok]
     notes = [f'{t.key} did not settle within {config.scenario.duration_s:g} s: its response is '
              f'censored at the run duration (a lower bound)' for t in trials if t.ok and not t.settled]

@@ -1,0 +1,260 @@
+"""The twin's nodes composed: one process, one executor (``pneu launch --composed``).
+
+The way ROS 2 composition runs components: the same node classes the processes run
+(plant, two controllers, splitter, and the recorder when asked), each a separate
+``rclpy`` Node with its own name, topics, QoS and parameters, all in one context
+(one DDS participant) and spun by one executor.  The parameters are the
+:class:`~pneu_twin.launcher.NodeSpec` ones, handed to each node as ``cli_args``
+(``--ros-args -r __node:=NAME -p k:=v``), so rcl parses them exactly as it parses a
+node process's command line.  The nodes are the same code, answering the same
+messages, so a lock-step run gives the multi-process graph's states to the bit
+(tested); what changes is the transport: endpoints of one participant match at once
+and Fast DDS hands samples between them inside the process.
+
+Stopping, the same contract as the processes (:mod:`pneu_control.runtime`):
+
+- SIGINT, SIGTERM and SIGHUP are requests (:class:`~pneu_control.runtime.StopSignals`)
+  seen by the spin loop between callbacks; so are the plant's end (``duration_s``), a
+  rival twin on the domain (any node's graph guard) and a failed bag write.
+- Then, in order: a plant that ended as asked flushes its last states; its summary
+  line is printed; every node but the recorder leaves the executor (the plant steps
+  no more, nothing else is published); the recorder takes what DDS had received
+  (:func:`pneu_twin.recorder_node.drain`; a second signal skips it), closes the bag
+  and prints its counts; last the nodes are destroyed and the context shut down.
+- The stop watchdog is armed when that destruction begins, not at the signal: the
+  recorder may need more than the watchdog's 4 s to drain and close a large bag.
+
+Executors: ``'events'`` (default, chosen by measurement) spins the graph's nodes on
+rclpy's EventsExecutor; its 7.1.6 wheels fail (``SystemError: null argument to
+internal routine``) on a subscription callback that takes the message info, which
+the recorder needs (publication sequence numbers count its losses), so the recorder
+then has a SingleThreadedExecutor on a thread of its own.  ``'single'`` spins every
+node on one SingleThreadedExecutor, which rebuilds its wait set of all the nodes'
+entities for every callback (slow).
+
+There is no lifeline: killing this process kills every node with it.
+"""
+from __future__ import annotations
+
+import importlib
+import signal
+import sys
+import threading
+import traceback
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import IO
+
+from pneu_twin.launcher import NodeSpec
+
+# module -> class of the node it runs (what ``python -m module`` would start)
+COMPONENTS = {
+    'pneu_twin.plant_node': 'PlantNode',
+    'pneu_control.controller_node': 'ControllerNode',
+    'pneu_control.splitter_node': 'SplitterNode',
+    'pneu_twin.recorder_node': 'Recorder',
+}
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+EXECUTORS = ('events', 'single')
+# Chosen by measurement (benchmarks/bench_graph.py, lock-step 5 s, same run):
+# see DEFAULT_EXECUTOR's note in the README's launch section.
+DEFAULT_EXECUTOR = 'events'
+
+
+@dataclass
+class ComposedOutcome:
+    """How a composed run ended.
+
+    :param ended: ``'done'`` (the plant's duration), ``'stopped'`` (a signal),
+        ``'conflict'`` (another twin on the domain), ``'failed'`` (a node failed to
+        start or raised; a bag write failed).
+    :param signum: the stop signal, when ``'stopped'``.
+    :param conflicts: names of the nodes that found a rival.
+    :param errors: one line per failure.
+    :param plant_summary: the plant's summary line (None without a plant).
+    :param recording: (bag, messages per topic, report) of the recorder, if any.
+    """
+
+    ended: str
+    signum: int | None = None
+    conflicts: tuple[str, ...] = ()
+    errors: list[str] = field(default_factory=list)
+    plant_summary: str | None = None
+    recording: tuple[str, dict[str, int], str] | None = None
+
+
+class _When:
+    """``done()`` from a function, for :func:`~pneu_control.qos.spin_executor`."""
+
+    def __init__(self, test: Callable[[], bool]) -> None:
+        self.done = test
+
+
+def component(module: str) -> type:
+    """The node class of a :class:`NodeSpec` module."""
+    try:
+        name = COMPONENTS[module]
+    except KeyError:
+        raise ValueError(f'{module}: not a twin node module (known: {", ".join(COMPONENTS)})') \
+            from None
+    return getattr(importlib.import_module(module), name)
+
+
+def make_executor(kind: str, context):
+    """One executor for every node: ``'events'`` (rclpy's EventsExecutor, C++) or
+    ``'single'`` (the SingleThreadedExecutor)."""
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    if kind == 'single':
+        from rclpy.executors import SingleThreadedExecutor
+        return SingleThreadedExecutor(context=context)
+    raise ValueError(f'executor = {kind!r} must be one of {", ".join(EXECUTORS)}')
+
+
+class RecorderThread:
+    """The recorder spun by a SingleThreadedExecutor of its own, on a thread (see the
+    module docstring for why), until :meth:`stop`; then its owner drains it.
+
+    :param recorder: the recorder node (of ``context``).
+    """
+
+    def __init__(self, recorder, context) -> None:
+        from rclpy.executors import SingleThreadedExecutor
+
+        from pneu_control.qos import spin_executor
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(recorder)
+        self._stopped = threading.Event()
+        self.error: BaseException | None = None
+
+        def spin() -> None:
+            try:
+                spin_executor(self.executor, context, _When(self._stopped.is_set))
+            except BaseException as error:    # reported by the owner
+                self.error = error
+        self._thread = threading.Thread(target=spin, name='recorder', daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Stop spinning (within one ``spin_once``, 0.1 s); idempotent."""
+        self._stopped.set()
+        self._thread.join()
+
+
+def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
+                 setpoint_stamp_ns: int | None = None, out: IO[str] | None = sys.stdout,
+                 executor: str = DEFAULT_EXECUTOR,
+                 on_started: Callable[[], None] | None = None) -> ComposedOutcome:
+    """Run ``specs`` as nodes of one process until the plant ends, a stop signal, a
+    rival twin or a failure; then stop them in order (module docstring).
+
+    :param setpoint_m: total setpoint [m] published latched by a client node of the
+        same context (as ``pneu launch --setpoint``), or None.
+    :param setpoint_stamp_ns: its header stamp [ns] (None: the wall clock now).
+    :param out: where the summary lines go (``[plant] ...``, ``[recorder] ...``).
+    :param executor: ``'events'`` or ``'single'``.
+    :param on_started: called once every node exists and the setpoint is published.
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.signals import SignalHandlerOptions
+
+    from pneu_control.qos import spin_executor
+    from pneu_control.runtime import StopSignals
+    from pneu_twin.recorder_node import RecordingFailed, drain
+    from pneu_twin.setpoint_client import LatchedSetpoint
+
+    say = (lambda text: print(text, file=out, flush=True)) if out is not None \
+        else (lambda text: None)
+    stop = StopSignals('pneu launch --composed', signals=STOP_SIGNALS, second_raises=False,
+                       watchdog_on_signal=False)
+    context = Context()
+    rclpy.init(context=context, args=[], signal_handler_options=SignalHandlerOptions.NO)
+    nodes: dict[str, object] = {}
+    setpoint = None
+    spinner = None
+    recording = None
+    outcome = ComposedOutcome('failed')
+    try:
+        for spec in specs:
+            try:
+                nodes[spec.name] = component(spec.module)(context=context,
+                                                          cli_args=spec.ros_args())
+            except Exception as error:     # a refused parameter, an unwritable bag, ...
+                outcome.errors.append(f'{spec.name}: error: {error}')
+                return outcome
+        spinner = make_executor(executor, context)
+        recorder = nodes.get('recorder')
+        for node in nodes.values():
+            if node is not recorder or executor == 'single':
+                spinner.add_node(node)
+        recording = None if recorder is None or executor == 'single' \
+            else RecorderThread(recorder, context)
+        if setpoint_m is not None:
+            setpoint = LatchedSetpoint(setpoint_m, node_name='pneu_launch_setpoint',
+                                       stamp_ns=setpoint_stamp_ns, context=context)
+            spinner.add_node(setpoint.node)
+        if on_started is not None:
+            on_started()
+        plant = nodes.get('plant')
+        guards = [n.guard for n in nodes.values() if getattr(n, 'guard', None) is not None]
+
+        def finished() -> bool:
+            return (stop.done() or (plant is not None and plant.done.done())
+                    or any(g.failed.done() for g in guards)
+                    or (recorder is not None and recorder.writer.error is not None))
+
+        try:
+            spin_executor(spinner, context, _When(finished))
+        except Exception as error:     # a callback raised: this graph's nodes are unsound
+            outcome.errors.append(f'a node raised: {error!r}')
+            traceback.print_exc()
+        conflicts = tuple(name for name, n in nodes.items()
+                          if getattr(n, 'guard', None) is not None and n.guard.conflict)
+        if outcome.errors:
+            pass
+        elif conflicts:
+            outcome.ended, outcome.conflicts = 'conflict', conflicts
+        elif stop.done():
+            outcome.ended, outcome.signum = 'stopped', stop.signum
+        elif recorder is not None and recorder.writer.error is not None:
+            outcome.ended = 'failed'
+        else:
+            outcome.ended = 'done'
+        if plant is not None:
+            plant.wrap_up(stopped=outcome.ended != 'done')
+            outcome.plant_summary = plant.summary()
+            say(f'[plant] {outcome.plant_summary}')
+        # the graph stops: only the recorder is spun from here on
+        for name, node in nodes.items():
+            if node is not recorder:
+                spinner.remove_node(node)
+        if setpoint is not None:
+            spinner.remove_node(setpoint.node)
+        if recorder is not None:
+            if recording is not None:
+                recording.stop()
+            if recorder.writer.error is None:
+                drain(recorder, spinner if recording is None else recording.executor, stop)
+            try:
+                outcome.recording = recorder.conclude()
+                path, _counts, report = outcome.recording
+                say('\n'.join(f'[recorder] {line}' for line in f'wrote {path}\n{report}'.split('\n')))
+            except RecordingFailed as error:
+                outcome.ended = 'failed'
+                outcome.errors.append(f'recorder: error: {error}')
+        return outcome
+    finally:
+        stop.cleanup_started()
+        if recording is not None:
+            recording.stop()
+            recording.executor.shutdown()
+        if spinner is not None:
+            spinner.shutdown()
+        if setpoint is not None:
+            setpoint.close()
+        for node in reversed(list(nodes.values())):    # the recorder (last started) first
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        stop.restore()
