@@ -116,6 +116,12 @@ def spin_executor(executor, context, until=None, timeout_s: float = 0.1) -> None
 
     :param timeout_s: longest wait of one ``spin_once`` [s], so the longest delay
         before ``until`` is seen when nothing happens.
+
+    Not ``spin_until_future_complete(future, timeout_sec=...)``, which would save the
+    Python round per callback: the EventsExecutor's timed form stays in C++ for as
+    long as callbacks keep coming (its timeout counts only while idle), so a lock-step
+    graph, never idle, would not see a stop signal until it ended (measured: SIGTERM
+    unseen for 60 s).
     """
     while context.ok() and not (until is not None and until.done()):
         try:

@@ -28,7 +28,8 @@ Executors: ``'events'`` (default, chosen by measurement) spins the graph's nodes
 rclpy's EventsExecutor; its 7.1.6 wheels fail (``SystemError: null argument to
 internal routine``) on a subscription callback that takes the message info, which
 the recorder needs (publication sequence numbers count its losses), so the recorder
-then has a SingleThreadedExecutor on a thread of its own.  ``'single'`` spins every
+then has a SingleThreadedExecutor of its own, run every 20 ms from a timer in the
+graph's thread (:class:`RecorderPump`).  ``'single'`` spins every
 node on one SingleThreadedExecutor, which rebuilds its wait set of all the nodes'
 entities for every callback (slow).
 
@@ -39,7 +40,6 @@ from __future__ import annotations
 import importlib
 import signal
 import sys
-import threading
 import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -112,34 +112,49 @@ def make_executor(kind: str, context):
     raise ValueError(f'executor = {kind!r} must be one of {", ".join(EXECUTORS)}')
 
 
-class RecorderThread:
-    """The recorder spun by a SingleThreadedExecutor of its own, on a thread (see the
-    module docstring for why), until :meth:`stop`; then its owner drains it.
+# How often the recorder takes what has arrived, with the EventsExecutor [s, steady
+# clock]: each pump is one wait-set build of the recorder's own executor and then its
+# ready callbacks, each taking every sample waiting on its subscription (at 5,000
+# steps/s, 100 steps' worth); the reader histories hold 10 s (qos.STATE_QOS depth).
+PUMP_PERIOD_S = 0.02
+PUMP_MAX_CALLBACKS = 256     # per pump, so one pump cannot starve the graph
+
+
+class RecorderPump:
+    """The recorder, taken from the graph's thread (see the module docstring for why).
+
+    The recorder node has a SingleThreadedExecutor of its own that nothing spins
+    continuously; a steady timer of a helper node in the graph's executor runs that
+    executor's ready callbacks every :data:`PUMP_PERIOD_S`.  A second thread spinning
+    it instead cost 64 % of the lock-step rate (GIL contention, bench_graph.py).
 
     :param recorder: the recorder node (of ``context``).
+    :param helper: a node in the graph's executor, for the timer.
     """
 
-    def __init__(self, recorder, context) -> None:
+    def __init__(self, recorder, helper) -> None:
+        from rclpy.clock import Clock, ClockType
         from rclpy.executors import SingleThreadedExecutor
-
-        from pneu_control.qos import spin_executor
-        self.executor = SingleThreadedExecutor(context=context)
+        self.executor = SingleThreadedExecutor(context=recorder.context)
         self.executor.add_node(recorder)
-        self._stopped = threading.Event()
-        self.error: BaseException | None = None
+        self._timer = helper.create_timer(PUMP_PERIOD_S, self.pump,
+                                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
-        def spin() -> None:
+    def pump(self) -> None:
+        """Run the recorder's ready callbacks (none waiting: one wait-set build)."""
+        from rclpy.executors import TimeoutException
+        for _ in range(PUMP_MAX_CALLBACKS):
             try:
-                spin_executor(self.executor, context, _When(self._stopped.is_set))
-            except BaseException as error:    # reported by the owner
-                self.error = error
-        self._thread = threading.Thread(target=spin, name='recorder', daemon=True)
-        self._thread.start()
+                handler, _entity, _node = self.executor.wait_for_ready_callbacks(timeout_sec=0)
+            except TimeoutException:
+                return
+            handler()
+            if handler.exception() is not None:
+                raise handler.exception()
 
     def stop(self) -> None:
-        """Stop spinning (within one ``spin_once``, 0.1 s); idempotent."""
-        self._stopped.set()
-        self._thread.join()
+        """No more pumps (the owner drains the recorder); idempotent."""
+        self._timer.cancel()
 
 
 def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
@@ -158,6 +173,7 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
     """
     import rclpy
     from rclpy.context import Context
+    from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
 
     from pneu_control.qos import spin_executor
@@ -175,6 +191,7 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
     setpoint = None
     spinner = None
     recording = None
+    helper = None
     outcome = ComposedOutcome('failed')
     try:
         for spec in specs:
@@ -189,8 +206,11 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
         for node in nodes.values():
             if node is not recorder or executor == 'single':
                 spinner.add_node(node)
-        recording = None if recorder is None or executor == 'single' \
-            else RecorderThread(recorder, context)
+        if recorder is not None and executor != 'single':
+            helper = Node('pneu_composed_pump', context=context, enable_rosout=False,
+                          start_parameter_services=False)
+            recording = RecorderPump(recorder, helper)
+            spinner.add_node(helper)
         if setpoint_m is not None:
             setpoint = LatchedSetpoint(setpoint_m, node_name='pneu_launch_setpoint',
                                        stamp_ns=setpoint_stamp_ns, context=context)
@@ -252,6 +272,8 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
             recording.executor.shutdown()
         if spinner is not None:
             spinner.shutdown()
+        if helper is not None:
+            helper.destroy_node()
         if setpoint is not None:
             setpoint.close()
         for node in reversed(list(nodes.values())):    # the recorder (last started) first
