@@ -17,6 +17,10 @@ from typing import IO
 # every stray ROS process uses, so it is never handed out.
 FIRST_DOMAIN_ID = 1
 LAST_DOMAIN_ID = 101
+# Set by a process that holds the claim on the ROS_DOMAIN_ID it gives a child `pneu
+# launch` (pneu doe): the launch then skips its 1 s probe for another twin, as it
+# does on a domain it claimed itself.
+CLAIMED_DOMAIN_ENV = 'PNEU_CLAIMED_DOMAIN_ID'
 
 
 @dataclass

@@ -78,6 +78,12 @@ class DomainChoice:
     domain_id: int
     lease: object | None = None
     added_env: tuple[str, ...] = ()
+    claimed_by_parent: bool = False
+
+    @property
+    def claimed(self) -> bool:
+        """Claimed for this run (here or by the process that started it): no probe needed."""
+        return self.lease is not None or self.claimed_by_parent
 
     def release(self) -> None:
         import os
@@ -96,7 +102,12 @@ def claim_domain_if_unset(scenario: bool) -> DomainChoice:
         added = {k: v for k, v in lease.env().items() if k not in os.environ}
         os.environ.update(added)
         return DomainChoice(lease.domain_id, lease, tuple(added))
-    return DomainChoice(int(os.environ.get('ROS_DOMAIN_ID', '0') or 0))
+    from pneu_twin.domain import CLAIMED_DOMAIN_ENV
+    domain_id = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+    # a parent that claimed the domain for this run (pneu doe) says so
+    return DomainChoice(domain_id, claimed_by_parent=os.environ.get(CLAIMED_DOMAIN_ENV)
+                        == str(domain_id))
+
 
 
 def conflict_report(launcher, domain_id: int) -> str | None:
@@ -146,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
     scenario = bool(args.sim_time and args.setpoint is not None and args.duration is not None)
     domain = claim_domain_if_unset(scenario)
     domain_id = domain.domain_id
-    if domain.lease is None:
+    if not domain.claimed:
         from pneu_control.graph_guard import probe_domain
         present = probe_domain()
         if present:
@@ -155,7 +166,7 @@ def run(args: argparse.Namespace) -> int:
                   f'(node {node} publishes {topic}); stop it or set a free ROS_DOMAIN_ID',
                   flush=True)
             return 1
-    print(f'[launch] ROS_DOMAIN_ID {domain_id}' + (' (claimed: free)' if domain.lease else ''),
+    print(f'[launch] ROS_DOMAIN_ID {domain_id}' + (' (claimed: free)' if domain.claimed else ''),
           flush=True)
     specs = graph_for_params(params, args.params, sim_time=args.sim_time,
                              duration_s=args.duration or 0.0,

@@ -288,7 +288,7 @@ def run_trial(folder: Path, plan: TrialPlan, scenario: Scenario,
 
 def _attempt(paths: Mapping[str, Path], plan: TrialPlan, scenario: Scenario,
              attempt: int, composed: bool = True) -> TrialResult | IncompleteBag:
-    from ..domain import claim_domain
+    from ..domain import CLAIMED_DOMAIN_ENV, claim_domain
 
     digest = params_hash(plan.params, scenario)
     failed = lambda error, wall_s=0.0: TrialResult(  # noqa: E731
@@ -302,7 +302,8 @@ def _attempt(paths: Mapping[str, Path], plan: TrialPlan, scenario: Scenario,
         with open(paths['log'], 'a' if attempt > 1 else 'w') as log:
             proc = subprocess.Popen(_launch_command(paths, scenario, composed), stdout=log,
                                     stderr=subprocess.STDOUT, text=True,
-                                    env={**os.environ, **lease.env()})
+                                    env={**os.environ, **lease.env(),
+                                         CLAIMED_DOMAIN_ENV: str(lease.domain_id)})
             try:
                 status = proc.wait(trial_timeout_s(scenario))
             except subprocess.TimeoutExpired:
