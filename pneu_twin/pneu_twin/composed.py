@@ -40,6 +40,7 @@ from __future__ import annotations
 import importlib
 import signal
 import sys
+import time
 import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -84,10 +85,26 @@ class ComposedOutcome:
 
 
 class _When:
-    """``done()`` from a function, for :func:`~pneu_control.qos.spin_executor`."""
+    """``done()`` from a function, for :func:`~pneu_control.qos.spin_executor`.
 
-    def __init__(self, test: Callable[[], bool]) -> None:
-        self.done = test
+    :param every: look at ``test`` on every ``every``-th call only (and at least every
+        0.1 s: an idle loop asks once per ``spin_once`` timeout): the spin loop asks
+        after each callback, and the full test (stop, plant, guards, bag) cost 7 % of a
+        lock-step step's CPU when asked each time (cProfile); 16 callbacks are 4 steps.
+    """
+
+    def __init__(self, test: Callable[[], bool], every: int = 1) -> None:
+        self._test = test
+        self._every = every
+        self._calls = 0
+        self._last = time.monotonic()
+
+    def done(self) -> bool:
+        self._calls += 1
+        if self._calls % self._every and time.monotonic() - self._last < 0.1:
+            return False
+        self._last = time.monotonic()
+        return self._test()
 
 
 def component(module: str) -> type:
@@ -226,7 +243,7 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
                     or (recorder is not None and recorder.writer.error is not None))
 
         try:
-            spin_executor(spinner, context, _When(finished))
+            spin_executor(spinner, context, _When(finished, every=16))
         except Exception as error:     # a callback raised: this graph's nodes are unsound
             outcome.errors.append(f'a node raised: {error!r}')
             traceback.print_exc()
@@ -247,7 +264,7 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
             outcome.plant_summary = plant.summary()
             say(f'[plant] {outcome.plant_summary}')
         # the graph stops: only the recorder is spun from here on
-        for name, node in nodes.items():
+        for node in nodes.values():
             if node is not recorder:
                 spinner.remove_node(node)
         if setpoint is not None:
@@ -276,7 +293,7 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
             helper.destroy_node()
         if setpoint is not None:
             setpoint.close()
-        for node in reversed(list(nodes.values())):    # the recorder (last started) first
+        for node in nodes.values():     # the recorder's bag is closed by now
             node.destroy_node()
         rclpy.try_shutdown(context=context)
         stop.restore()
