@@ -79,7 +79,7 @@ def main() -> None:
               f'{"" if status == 0 else f"; EXIT {status}"}; load average now '
               f'{os.getloadavg()[0]:.2f}', flush=True)
     best = min(walls[1, False], walls[2, False])
-    print(f'composed vs processes (2 jobs each): {walls[2, True] / walls[2, False]:.2f}x faster; '
+    print(f'composed vs processes (2 jobs each): {walls[2, True] / walls[2, False]:.2f}x the speed; '
           f'best composed {best:.1f} s (aim < {AIM_S:g} s); 2 jobs composed vs 1: '
           f'{walls[1, False] / walls[2, False]:.2f}x')
 
