@@ -142,8 +142,10 @@ class RecorderPump:
 
     The recorder node has a SingleThreadedExecutor of its own that nothing spins
     continuously; a steady timer of a helper node in the graph's executor runs that
-    executor's ready callbacks every :data:`PUMP_PERIOD_S`.  A second thread spinning
-    it instead cost 64 % of the lock-step rate (GIL contention, bench_graph.py).
+    executor's ready callbacks every :data:`PUMP_PERIOD_S`.  So only the bag
+    writer's thread competes with the graph for the interpreter lock.  (A thread
+    spinning the recorder was tried first: 197 steps/s against 550 without a recorder
+    at load 7; this pump 90 against 334 at load 12: no clear gain, bench_graph.py.)
 
     :param recorder: the recorder node (of ``context``).
     :param helper: a node in the graph's executor, for the timer.

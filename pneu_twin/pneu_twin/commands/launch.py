@@ -172,7 +172,7 @@ def run(args: argparse.Namespace) -> int:
                              duration_s=args.duration or 0.0,
                              wait_for_setpoint=args.sim_time and args.setpoint is not None,
                              record=args.record, plant_parameters={'period_s': args.period})
-    if args.composed:
+    if getattr(args, 'composed', False):    # callers with their own Namespace (pneu demo): processes
         try:
             return run_composed_graph(args, specs, domain)
         finally:
@@ -238,8 +238,9 @@ def run_composed_graph(args: argparse.Namespace, specs, domain: DomainChoice) ->
     import os
     from pneu_twin.composed import DEFAULT_EXECUTOR, EXECUTORS, run_composed
 
-    if args.executor not in (None, *EXECUTORS):
-        raise UsageError(f'--executor {args.executor!r} must be one of {", ".join(EXECUTORS)}')
+    executor = getattr(args, 'executor', None)
+    if executor not in (None, *EXECUTORS):
+        raise UsageError(f'--executor {executor!r} must be one of {", ".join(EXECUTORS)}')
 
     # node logs on stdout, like the launcher's merged child output (read at rclpy.init)
     os.environ.setdefault('RCUTILS_LOGGING_USE_STDOUT', '1')
@@ -248,7 +249,7 @@ def run_composed_graph(args: argparse.Namespace, specs, domain: DomainChoice) ->
                              flush=True)) if args.setpoint is not None else None
     outcome = run_composed(specs, setpoint_m=args.setpoint,
                            setpoint_stamp_ns=FIRST_INSTANT_NS if args.sim_time else None,
-                           executor=args.executor or DEFAULT_EXECUTOR, on_started=started)
+                           executor=executor or DEFAULT_EXECUTOR, on_started=started)
     for line in outcome.errors:
         print(f'[launch] {line}', flush=True)
     if outcome.ended == 'conflict':
