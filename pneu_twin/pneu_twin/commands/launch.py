@@ -55,6 +55,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--view-host', default='127.0.0.1', metavar='HOST',
                         help='interface the view serves on (default 127.0.0.1: this machine '
                              'only; 0.0.0.0 for every interface)')
+    parser.add_argument('--composed', action='store_true',
+                        help='run every node in this one process with one executor (as ROS 2 '
+                             'composition does); default: one process per node')
+    # which executor spins a composed graph (for the benchmark's comparison)
+    parser.add_argument('--executor', default=None, help=argparse.SUPPRESS)
 
 
 VIEW_PORT = 8765
@@ -104,6 +109,12 @@ class DomainChoice:
     domain_id: int
     lease: object | None = None
     added_env: tuple[str, ...] = ()
+    claimed_by_parent: bool = False
+
+    @property
+    def claimed(self) -> bool:
+        """Claimed for this run (here or by the process that started it): no probe needed."""
+        return self.lease is not None or self.claimed_by_parent
 
     def release(self) -> None:
         import os
@@ -122,15 +133,26 @@ def claim_domain_if_unset(scenario: bool) -> DomainChoice:
         added = {k: v for k, v in lease.env().items() if k not in os.environ}
         os.environ.update(added)
         return DomainChoice(lease.domain_id, lease, tuple(added))
-    return DomainChoice(int(os.environ.get('ROS_DOMAIN_ID', '0') or 0))
+    from pneu_twin.domain import CLAIMED_DOMAIN_ENV
+    domain_id = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+    # a parent that claimed the domain for this run (pneu doe) says so
+    return DomainChoice(domain_id, claimed_by_parent=os.environ.get(CLAIMED_DOMAIN_ENV)
+                        == str(domain_id))
+
 
 
 def conflict_report(launcher, domain_id: int) -> str | None:
     """One line when a node stopped because another twin shares the domain."""
     from pneu_control.graph_guard import CONFLICT_EXIT
     who = [n.name for n in launcher.nodes.values() if n.returncode == CONFLICT_EXIT]
-    if not who:
-        return None
+    return conflict_line(domain_id, who) if who else None
+
+
+def conflict_line(domain_id: int, who) -> str:
+    """The one line of a run void because another twin shares the domain.
+
+    :param who: names of the nodes that found the rival.
+    """
     return (f'[launch] error: another twin graph shares ROS_DOMAIN_ID {domain_id} '
             f'(seen by {", ".join(who)}); its data and ours are mixed, this run is void: '
             'stop the other one or set a free ROS_DOMAIN_ID')
@@ -165,10 +187,13 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(str(error)) from None
     # callers that build their own Namespace (pneu demo) have no view
     view = view_spec(args) if getattr(args, 'view', None) is not None else None
+    if view is not None and getattr(args, 'composed', False):
+        # the view's server threads beside one executor are untested: not offered yet
+        raise UsageError('--view runs with one process per node only: drop --composed')
     scenario = bool(args.sim_time and args.setpoint is not None and args.duration is not None)
     domain = claim_domain_if_unset(scenario)
     domain_id = domain.domain_id
-    if domain.lease is None:
+    if not domain.claimed:
         from pneu_control.graph_guard import probe_domain
         present = probe_domain()
         if present:
@@ -177,7 +202,7 @@ def run(args: argparse.Namespace) -> int:
                   f'(node {node} publishes {topic}); stop it or set a free ROS_DOMAIN_ID',
                   flush=True)
             return 1
-    print(f'[launch] ROS_DOMAIN_ID {domain_id}' + (' (claimed: free)' if domain.lease else ''),
+    print(f'[launch] ROS_DOMAIN_ID {domain_id}' + (' (claimed: free)' if domain.claimed else ''),
           flush=True)
     specs = graph_for_params(params, args.params, sim_time=args.sim_time,
                              duration_s=args.duration or 0.0,
@@ -188,6 +213,11 @@ def run(args: argparse.Namespace) -> int:
                              extra_state_subscribers=0 if view is None else 1)
     if view is not None:
         specs.append(view)
+    if getattr(args, 'composed', False):    # callers with their own Namespace (pneu demo): processes
+        try:
+            return run_composed_graph(args, specs, domain)
+        finally:
+            domain.release()
     launcher = Launcher(out=sys.stdout)
     setpoint = None
     previous = {s: signal.signal(s, _raise_stop) for s in EXIT_SIGNALS}
@@ -241,3 +271,35 @@ def run(args: argparse.Namespace) -> int:
         print(f'[launch] nodes exited with errors: {bad}', flush=True)
         status = 1
     return status
+
+
+def run_composed_graph(args: argparse.Namespace, specs, domain: DomainChoice) -> int:
+    """``--composed``: the same nodes in this process (:mod:`pneu_twin.composed`); the
+    same lines and exit statuses as the processes' launcher."""
+    import os
+    from pneu_twin.composed import DEFAULT_EXECUTOR, EXECUTORS, run_composed
+
+    executor = getattr(args, 'executor', None)
+    if executor not in (None, *EXECUTORS):
+        raise UsageError(f'--executor {executor!r} must be one of {", ".join(EXECUTORS)}')
+
+    # node logs on stdout, like the launcher's merged child output (read at rclpy.init)
+    os.environ.setdefault('RCUTILS_LOGGING_USE_STDOUT', '1')
+    os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+    started = (lambda: print(f'[launch] setpoint {args.setpoint:g} m published (latched)',
+                             flush=True)) if args.setpoint is not None else None
+    outcome = run_composed(specs, setpoint_m=args.setpoint,
+                           setpoint_stamp_ns=FIRST_INSTANT_NS if args.sim_time else None,
+                           executor=executor or DEFAULT_EXECUTOR, on_started=started)
+    for line in outcome.errors:
+        print(f'[launch] {line}', flush=True)
+    if outcome.ended == 'conflict':
+        print(conflict_line(domain.domain_id, outcome.conflicts), flush=True)
+        return 1
+    if outcome.ended == 'stopped':
+        print('[launch] interrupted; stopping the nodes', flush=True)
+        return 129 if outcome.signum == signal.SIGHUP else 130
+    if outcome.ended == 'done':
+        print('[launch] scenario done; stopping the other nodes', flush=True)
+        return 0
+    return 1
