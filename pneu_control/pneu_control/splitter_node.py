@@ -26,6 +26,7 @@ from rclpy.node import Node
 
 from pneu_control.graph_guard import attach_guard
 from pneu_control.logic import SetpointSplitter
+from pneu_control.sample_copies import SampleCopies
 from pneu_control.qos import SETPOINT_INPUT_QOS, SETPOINT_QOS, SETPOINT_TOPIC, axis_setpoint_topic
 from pneu_control.runtime import run_node
 from pneu_interfaces.msg import Setpoint
@@ -53,12 +54,13 @@ class SplitterNode(Node):
                 read_only=True))
         self._splitter = SetpointSplitter(*(self.get_parameter(n).value for n in DEFAULTS))
         self._current: float | None = None
-        self._last_key: tuple | None = None
+        self._copies = SampleCopies()
         self._pubs = {axis: self.create_publisher(Setpoint, axis_setpoint_topic(axis),
                                                   SETPOINT_QOS) for axis in ('a', 'b')}
         # latched publishers (pneu setpoint) and any other (ROS defaults, best effort)
-        for qos in SETPOINT_INPUT_QOS:
-            self.create_subscription(Setpoint, SETPOINT_TOPIC, self._on_setpoint, qos)
+        for route, qos in enumerate(SETPOINT_INPUT_QOS):
+            self.create_subscription(Setpoint, SETPOINT_TOPIC,
+                                     lambda msg, r=route: self._on_setpoint(msg, r), qos)
         # one twin per domain: a second splitter is a rival (pneu_control.graph_guard)
         self.guard = attach_guard(self, 'splitter', [axis_setpoint_topic(a) for a in ('a', 'b')])
         self.get_logger().info(
@@ -78,13 +80,12 @@ class SplitterNode(Node):
             return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
 
-    def _on_setpoint(self, msg: Setpoint) -> None:
+    def _on_setpoint(self, msg: Setpoint, route: int) -> None:
         # a latched reliable publisher reaches several subscriptions: take its sample once
         key = (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id,
                msg.position.hex())   # hex: a NaN equals itself, so its copies are dropped too
-        if key == self._last_key:
+        if self._copies.is_copy(key, route):
             return
-        self._last_key = key
         try:
             x_a, x_b = self._splitter.split(msg.position)
         except ValueError as error:
