@@ -1,9 +1,13 @@
 """Calibration study (opt-in, minutes): fit the twin to the paper's Table IV.
 
     python benchmarks/bench_calibration.py [--free NAME ...] [--starts N] [--json OUT]
+                                           [--engines in-process workers-2 ...]
 
 Reports the best RMS error, the fitted values with their uncertainty, the wall time
-of the fit (the issue's benchmark: a 3-parameter fit to the 9-trial table), and
+of the fit (the issue's benchmark: a 3-parameter fit to the 9-trial table) on each
+engine (``in-process``: no Dask, the baseline; ``workers-N``: a local Dask cluster of
+N processes, its start-up included) with the ratio to the first engine and whether
+the fit is identical to its fit (wall time aside), and
 whether the calibrated twin reproduces the paper's conclusions: the Taguchi analysis
 (:func:`pneu_twin.study.analyse_taguchi`) of the calibrated twin's nine settling
 times, its factor ranking by Delta and its optimal levels, against the same analysis
@@ -13,12 +17,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
 
 from pneu_twin.calibration import (FitOptions, calibrate, resolve_free,
                                    table_reference_from_csv)
+from pneu_twin.engine.executors import InProcessExecutor, dask_executor
 from pneu_twin.model.params import load_params
 from pneu_twin.study import analyse_taguchi, paper_table_iv_path
 
@@ -44,15 +50,40 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--params', default='paper')
     parser.add_argument('--json', type=Path, default=None)
     parser.add_argument('--out', type=Path, default=None, help='write the fitted preset YAML')
+    parser.add_argument('--engines', nargs='+', default=['in-process', 'workers-2'])
     args = parser.parse_args(argv)
 
     base = load_params(args.params)
     reference = table_reference_from_csv(paper_table_iv_path())
     free = resolve_free(args.free, base)
-    began = time.perf_counter()
-    result = calibrate(reference, base, free, FitOptions(starts=args.starts, refine=args.refine,
-                                                         max_nfev=args.max_nfev))
-    wall = time.perf_counter() - began
+    options = FitOptions(starts=args.starts, refine=args.refine, max_nfev=args.max_nfev)
+    first = None
+    for name in args.engines:
+        load = os.getloadavg()[0]
+        began = time.perf_counter()
+        if name == 'in-process':
+            executor = InProcessExecutor()
+        elif name.startswith('workers-') and name[8:].isdigit():
+            executor = dask_executor(workers=int(name[8:]))
+        else:
+            raise SystemExit(f'--engines {name!r}: use in-process or workers-N')
+        try:
+            result = calibrate(reference, base, free, options, executor)
+        finally:
+            executor.close()
+        wall = time.perf_counter() - began
+        data = result.to_dict()
+        data.pop('wall_time_s', None)
+        versus = ''
+        if first is None:
+            first = (name, wall, data, result)
+        else:
+            versus = (f'; {first[1] / wall:.2f}x the speed of {first[0]}; fit '
+                      f'{"identical" if data == first[2] else "DIFFERENT"}')
+        print(f'{name}: {result.simulations} simulations in {wall:.1f} s, cluster start '
+              f'included ({result.simulations / wall:.1f} runs/s); load average {load:.1f} '
+              f'before, {os.getloadavg()[0]:.1f} after{versus}', flush=True)
+    name, wall, _, result = first
 
     levels = [item.levels for item in reference.items]
     paper = conclusions(levels, [item.observation.settling_times_s[0]

@@ -41,8 +41,9 @@ def pneu(*args: str) -> subprocess.CompletedProcess[str]:
 
 
 @pytest.fixture(scope='module')
-def paper_reading() -> dict:
-    done = pneu('fidelity', '--reading', 'paper', 'two-term', '--json', '--jobs', '1')
+def paper_reading(tmp_path_factory) -> dict:
+    out = tmp_path_factory.mktemp('fidelity')
+    done = pneu('fidelity', '--reading', 'paper', 'two-term', '--json', '--out', str(out))
     assert done.returncode == 0, done.stderr
     assert 'paper' in done.stderr   # the progress display
     return json.loads(done.stdout)

@@ -7,14 +7,16 @@ hop or an overshoot crosses the band edge.  So:
 
 1. **Global stage**: the base point plus a Latin hypercube of ``starts - 1`` points
    over the bounds (unit coordinates, log space for parameters spanning decades), all
-   simulated in one batch.  Derivative-free, so the plateaus and jumps cannot stall it.
+   simulated at once (in chunks of about one task's runs, as engine jobs that run in
+   parallel on a Dask cluster: :mod:`.engine_jobs`).  Derivative-free, so the plateaus and jumps cannot stall it.
 2. **Local stage**: ``scipy.optimize.least_squares`` (``trf``, bounds [0, 1] in unit
    coordinates, which is an ``x_scale`` by the bounds) from the ``refine`` best
    starts, with our own forward-difference Jacobian whose step is ``diff_step`` of the
    bounds (default 5 %), not the default ~1e-8 relative step: a tiny step lands on a
    plateau (zero Jacobian, the fit stops at once) or straddles a jump (a huge one);
    a step of a few % of the range averages over the plateaus and follows the trend.
-   The perturbed points of a Jacobian are simulated in one batch.
+   The perturbed points of a Jacobian are simulated at once (one job per chunk); each
+   local fit is one engine job, all starts' fits at once.
 3. The answer is the best point **ever evaluated** (a search on plateaus can pass a
    better point than where it stops).
 
@@ -33,12 +35,13 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
-from scipy.optimize import least_squares
 from scipy.stats import qmc
 
 from ..model.params import PlantParams
+from .engine_jobs import EngineEvaluator
 from .free import FreeParameter, apply_values
 from .reference import Reference
 from .residuals import Evaluator, residuals_of, simulate_points
@@ -117,21 +120,30 @@ def _profile_interval(grid_u: np.ndarray, ssr: np.ndarray, threshold: float) -> 
 
 
 def calibrate(reference: Reference, base: PlantParams, free: Sequence[FreeParameter],
-              options: FitOptions = FitOptions()) -> CalibrationResult:
+              options: FitOptions = FitOptions(), executor: Any = None) -> CalibrationResult:
     """Fit the free parameters of ``base`` to ``reference`` (method: module docs).
+
+    The simulations run as jobs of the sweep engine (:mod:`.engine_jobs`): the
+    global-stage starts, Jacobians and profiles in chunks of points, each local fit
+    from its start as one job; the result is the same on every executor.
 
     :param reference: the data (table or step responses).
     :param base: the parameter set; its values of the free parameters are the start.
     :param free: the free parameters with their bounds (:func:`.free.resolve_free`).
     :param options: search, Jacobian and profile settings.
+    :param executor: where the jobs run (:mod:`pneu_twin.engine.executors`); None:
+        in this process, without Dask.
     """
+    from ..engine.executors import InProcessExecutor
+
     began = time.perf_counter()
     free = tuple(free)
     n = len(free)
-    evaluate = Evaluator(reference, base, free)
+    evaluate = EngineEvaluator(reference, base, free,
+                               executor if executor is not None else InProcessExecutor())
     u0 = np.array([p.to_unit(p.start) for p in free])
 
-    # 1. global stage, one batch
+    # 1. global stage: every start at once, in chunks of points (engine jobs)
     candidates = np.vstack([u0[None, :], _latin_hypercube(n, options.starts - 1, options.seed)])
     costs = [0.5 * float(r @ r) for r in evaluate.many(list(candidates))]
     start_rms = _rms(evaluate(u0))
@@ -139,20 +151,15 @@ def calibrate(reference: Reference, base: PlantParams, free: Sequence[FreeParame
     step = options.diff_step if options.diff_step is not None else \
         DEFAULT_DIFF_STEP[reference.kind]
 
-    def local_fit(u_start: np.ndarray) -> None:
-        u_start = np.clip(u_start, 1e-9, 1.0 - 1e-9)
-        before = evaluate.simulations
-        fit = least_squares(evaluate, u_start, jac=lambda u: evaluate.jacobian(u, step),
-                            bounds=(0.0, 1.0), method='trf', x_scale=1.0,
-                            xtol=1e-3, ftol=1e-4, gtol=1e-8, max_nfev=options.max_nfev)
-        local.append(StartResult(tuple(evaluate.values(u_start)), _rms(evaluate(u_start)),
-                                 tuple(evaluate.values(fit.x)), _rms(fit.fun),
-                                 (evaluate.simulations - before) // len(reference.items)))
+    def local_fits(starts_u: list[np.ndarray]) -> None:
+        for answer in evaluate.local_fits(starts_u, step, options.max_nfev):
+            local.append(StartResult(tuple(answer['start']), answer['start_rms'],
+                                     tuple(answer['end']), answer['end_rms'],
+                                     answer['evaluations']))
 
-    # 2. local stage from the best starts
+    # 2. local stage from the best starts, all at once (one job each)
     local: list[StartResult] = []
-    for index in np.argsort(costs, kind='stable')[:options.refine]:
-        local_fit(candidates[index])
+    local_fits([candidates[index] for index in np.argsort(costs, kind='stable')[:options.refine]])
 
     # 3. the best point ever evaluated; profiles around it.  A profile point can beat
     # it (the search is not exhaustive): then polish from there and profile again.
@@ -163,7 +170,7 @@ def calibrate(reference: Reference, base: PlantParams, free: Sequence[FreeParame
         if evaluate.best_cost >= best_cost or round_ == 2:
             break
         if options.refine > 0:
-            local_fit(np.array(evaluate.best_u))
+            local_fits([np.array(evaluate.best_u)])
     return _summarise(reference, base, free, evaluate, best_u, start_rms, local, profiles_u,
                       options, step, began)
 

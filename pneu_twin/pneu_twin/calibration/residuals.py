@@ -88,6 +88,7 @@ class Evaluator:
         self.simulations = 0
         self.batches = 0
         self._cache: dict[bytes, np.ndarray] = {}
+        self.evaluated: list[tuple[np.ndarray, np.ndarray]] = []
         self.best_u: np.ndarray | None = None
         self.best_cost = np.inf
 
@@ -105,12 +106,28 @@ class Evaluator:
             self.simulations += len(todo) * len(self.reference.items)
             self.batches += 1
             for k, point_results in zip(todo, results):
-                r = np.concatenate(residuals_of(self.reference, point_results))
-                self._cache[keys[k]] = r
-                cost = 0.5 * float(r @ r)
-                if cost < self.best_cost:
-                    self.best_cost, self.best_u = cost, np.asarray(us[k], dtype=np.float64)
+                self.seed(us[k], np.concatenate(residuals_of(self.reference, point_results)))
         return [self._cache[key] for key in keys]
+
+    def seed(self, u: Sequence[float], r: np.ndarray, simulated: bool = False) -> None:
+        """Take the residuals ``r`` of point ``u`` (simulated here or elsewhere): cache
+        them, list them in :attr:`evaluated`, and keep the best point (the first of
+        equal costs).  A point already cached is left as it is.
+
+        :param simulated: count the point's simulations in :attr:`simulations`.
+        """
+        u = np.asarray(u, dtype=np.float64)
+        key = u.tobytes()
+        if simulated:
+            self.simulations += len(self.reference.items)
+        if key in self._cache:
+            self._cache[key] = r
+            return
+        self._cache[key] = r
+        self.evaluated.append((u, r))
+        cost = 0.5 * float(r @ r)
+        if cost < self.best_cost:
+            self.best_cost, self.best_u = cost, u
 
     def __call__(self, u: Sequence[float]) -> np.ndarray:
         return self.many([u])[0]

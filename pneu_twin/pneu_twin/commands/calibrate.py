@@ -7,13 +7,21 @@ parameters are dotted names (friction.breakaway_n sets both cylinders;
 cylinder_a.friction.coulomb_n one; control.gain_v_per_m).  Prints the fitted values,
 their uncertainty, the per-item residuals and the parameters the data cannot
 determine; --out writes the fitted parameter file (YAML, with provenance).
+
+The simulations run as jobs of the sweep engine (the global-stage starts and the
+Jacobians in chunks of points, each local fit from its start as one job): with
+neither --workers nor --scheduler in this process (no Dask), --workers N on a local
+Dask cluster of N processes, --scheduler ADDRESS on a running one; the fit is
+identical to the bit on every engine.
 """
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from ..cli import UsageError
+from .engine_options import add_engine_arguments, make_executor
 from .output import check_output_file
 
 DEFAULT_FREE = ('friction.breakaway_n', 'friction.coulomb_n', 'control.gain_v_per_m')
@@ -46,6 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--out', type=Path, default=None, metavar='YAML',
                         help='write the fitted parameter file here')
     parser.add_argument('--json', action='store_true', help='print the result as JSON')
+    add_engine_arguments(parser)
 
 
 def _reference(args: argparse.Namespace):
@@ -93,18 +102,30 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError('--starts >= 1, --refine >= 0, --max-nfev >= 1 and '
                          '--profile-points >= 0 are needed')
     check_output_file(args.out, '--out')    # before a fit of minutes, not after it
+    from ..engine.executors import EngineError
     try:
         base = load_params(args.params)
         free = resolve_free(args.free, base, parse_bounds(args.bounds))
         reference = _reference(args)
-        result = calibrate(reference, base, free,
-                           FitOptions(starts=args.starts, refine=args.refine,
-                                      max_nfev=args.max_nfev, profile_points=args.profile_points,
-                                      seed=args.seed))
+        options = FitOptions(starts=args.starts, refine=args.refine, max_nfev=args.max_nfev,
+                             profile_points=args.profile_points, seed=args.seed)
     except (CalibrationError, ParameterError) as error:
         raise UsageError(str(error)) from None
     except ValueError as error:   # a setpoint the sizes cannot reach, from the batch
         raise UsageError(str(error)) from None
+    executor = make_executor(args.workers, args.scheduler)
+    if executor.kind != 'in-process':
+        print(f'pneu calibrate: on {executor.kind} ({executor.workers} worker(s))',
+              file=sys.stderr, flush=True)
+    try:
+        result = calibrate(reference, base, free, options, executor)
+    except ValueError as error:   # a setpoint the sizes cannot reach, from the batch
+        raise UsageError(str(error)) from None
+    except EngineError as error:
+        print(f'pneu calibrate: {error}', file=sys.stderr)
+        return 1
+    finally:
+        executor.close()
     if args.out is not None:
         write_preset(args.out, result)
     if args.json:

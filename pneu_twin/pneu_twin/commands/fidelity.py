@@ -7,7 +7,16 @@ inside the physical bounds of its bores, then the nine L9 trials are simulated
 offline: settling times of X (2 % band, 5 s, null = not settled), RMS error, Taguchi
 optimum, factor ranking, F of P1, stick intervals, plausibility.  Without --reading
 every reading runs, plus a regime map of the P1 effect (minutes); with --reading only
-the named ones (seconds).  Progress goes to stderr.
+the named ones (seconds).
+
+Each reading (with its fit) and each regime map is one job of the sweep engine: with
+neither --workers nor --scheduler they run in this process (no Dask), --workers N
+starts a local Dask cluster of N processes, --scheduler ADDRESS uses a running one.
+The results are identical to the bit on every engine.  Finished jobs are kept in
+DIR/jobs (--out, default out/fidelity): rerun with the same --out to resume.  Writes
+DIR/fidelity.json; a progress bar counting readings and maps goes to stderr.
+--jobs N is a deprecated alias: --jobs 1 runs in this process, --jobs N > 1 is
+--workers N.
 """
 from __future__ import annotations
 
@@ -16,6 +25,9 @@ import sys
 from pathlib import Path
 
 from ..cli import UsageError
+from .engine_options import ProgressBar, add_engine_arguments, make_executor
+
+DEFAULT_OUT = Path('out/fidelity')
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -29,8 +41,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='global-stage points of each fit (default 12)')
     parser.add_argument('--max-nfev', type=int, default=None,
                         help='residual evaluations of each local fit (default 4)')
-    parser.add_argument('--jobs', type=int, default=2,
-                        help='worker processes (default 2: this machine\'s cores)')
+    parser.add_argument('--out', type=Path, default=DEFAULT_OUT, metavar='DIR',
+                        help=f'output folder (default {DEFAULT_OUT}): DIR/fidelity.json and '
+                             'the finished jobs (DIR/jobs), reused to resume')
+    engine = add_engine_arguments(parser)
+    engine.add_argument('--jobs', type=int, default=None, metavar='N',
+                        help='deprecated: --jobs 1 = in this process, --jobs N = --workers N')
 
 
 def _check_output(option: str, path: str | None, suffix: str) -> None:
@@ -45,6 +61,44 @@ def _check_output(option: str, path: str | None, suffix: str) -> None:
 
 def _progress(line: str) -> None:
     print(f'pneu fidelity: {line}', file=sys.stderr, flush=True)
+
+
+class _StudyBar:
+    """The progress bar (readings and maps done, rate, ETA) and a line per finished job."""
+
+    def __init__(self) -> None:
+        import time
+        self.began = time.perf_counter()
+        self.bar = ProgressBar('fidelity', 'job')
+
+    def __call__(self, progress, item) -> None:
+        from ..study.fidelity_regime import RegimeMap
+        from ..study.fidelity_runner import progress_line
+        if item is None:
+            if progress.resumed:
+                self.bar.write(f'pneu fidelity: {progress.resumed} of {progress.total} jobs '
+                               'resumed from earlier runs')
+        elif isinstance(item, RegimeMap):
+            self.bar.write(f'pneu fidelity: [{progress.done}/{progress.total}] regime map at '
+                           f'{item.area_unit_m2:g} m^2')
+        else:
+            self.bar.write('pneu fidelity: ' + progress_line(progress.done, progress.total,
+                                                             item, self.began))
+        self.bar.update(progress.done, progress.total)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def _engine(args: argparse.Namespace):
+    """The executor of --workers / --scheduler / the deprecated --jobs."""
+    workers = args.workers
+    if args.jobs is not None:
+        _progress(f'--jobs is deprecated: use --workers {args.jobs} (a local Dask cluster), '
+                  'or no flag (in this process)' if args.jobs > 1 else
+                  '--jobs is deprecated: no flag runs in this process')
+        workers = args.jobs if args.jobs > 1 else None
+    return make_executor(workers, args.scheduler)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -68,14 +122,32 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(str(error)) from None
     from ..study.fidelity_report import markdown_report, plot_study, study_dict, to_json
     from ..study.fidelity_study import run_study
-    study = run_study(readings, budget, with_maps=not args.reading, jobs=args.jobs,
-                      progress=_progress)
+    if args.out.exists() and not args.out.is_dir():
+        raise UsageError(f'--out {args.out} exists and is not a folder')
+    from ..engine.executors import EngineError
+    executor = _engine(args)
+    _progress(f'{len(readings)} readings{"" if args.reading else " and 2 regime maps"} on '
+              f'{executor.kind} ({executor.workers} worker(s)), jobs kept in {args.out}/jobs')
+    bar = _StudyBar()
+    try:
+        study = run_study(readings, budget, with_maps=not args.reading, executor=executor,
+                          store=args.out / 'jobs', on_progress=bar)
+    except EngineError as error:
+        bar.close()
+        _progress(str(error))
+        return 1
+    finally:
+        bar.close()
+        executor.close()
     results, maps, wall = study.readings, study.maps, study.wall_s
     _progress(f'done in {wall:.0f} s')
     conditions = {'band': 0.02, 'setpoint_m': 0.1, 'duration_s': 5.0,
                   'unsettled_counts_as_s': 5.0, 'fit_starts': budget.starts,
-                  'fit_max_nfev': budget.max_nfev, 'jobs': args.jobs}
+                  'fit_max_nfev': budget.max_nfev}
     document = study_dict(results, maps, wall, conditions)
+    document['engine'] = study.engine
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / 'fidelity.json').write_text(to_json(document) + '\n')
     if args.report:
         Path(args.report).write_text(markdown_report(document, results, maps))
     if args.plot:

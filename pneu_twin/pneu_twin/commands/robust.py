@@ -31,6 +31,7 @@ import sys
 from pathlib import Path
 
 from pneu_twin.cli import UsageError
+from pneu_twin.commands.engine_options import add_engine_arguments, make_executor
 
 DEFAULT_OUT = Path('out/robust')
 
@@ -53,11 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--json', action='store_true', help='print robust.json, not the report')
     parser.add_argument('--report', metavar='MD', help='also write the report here')
     parser.add_argument('--plot', metavar='PNG', help='S/N and mean main effects, side by side')
-    engine = parser.add_mutually_exclusive_group()
-    engine.add_argument('--workers', type=int, metavar='N',
-                        help='start a local Dask cluster of N worker processes')
-    engine.add_argument('--scheduler', metavar='ADDRESS',
-                        help='use a running Dask scheduler, e.g. tcp://10.0.0.5:8786')
+    add_engine_arguments(parser)
     parser.add_argument('--batch-size', type=int, default=None, metavar='N',
                         help='runs per task (default 9)')
     parser.add_argument('--no-confirm', action='store_true',
@@ -110,8 +107,6 @@ def _config(args: argparse.Namespace):
 
 
 def _executor(args: argparse.Namespace):
-    from pneu_twin.engine.executors import EngineError, InProcessExecutor, dask_executor
-
     if args.graph:
         from pneu_twin.engine.graph import GRAPH_BAND, GraphExecutor
         if args.scheduler is not None:
@@ -121,12 +116,7 @@ def _executor(args: argparse.Namespace):
             raise UsageError(f'--graph analyses its bags with --band {GRAPH_BAND}; got '
                              f'{args.band!r}')
         return GraphExecutor(args.out / 'graph', args.workers or 1)
-    if args.workers is None and args.scheduler is None:
-        return InProcessExecutor()
-    try:
-        return dask_executor(workers=args.workers, scheduler=args.scheduler)
-    except EngineError as error:
-        raise UsageError(f'--scheduler: {error}') from None
+    return make_executor(args.workers, args.scheduler)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -19,6 +19,11 @@ same whatever the executor and the worker count, so the results are identical to
 the bit.  Finished tasks are stored in the resume folder as ``<sha256>.json``,
 keyed by the task's inputs and the model code (:func:`~.tasks.code_fingerprint`).
 
+Study work that is not one batch of runs (a fidelity reading with its fit, a
+calibration's local fit from one start) goes through the same executors as
+:class:`~.jobs.Job` lists: :func:`~.jobs.run_jobs` returns their JSON answers in
+order, resuming from a :class:`~.jobs.JobStore`.
+
 The names below are loaded on first use (PEP 562), so ``import pneu_twin.engine``
 imports neither numba nor Dask.
 """
@@ -34,6 +39,8 @@ _SUBMODULE_OF: dict[str, str] = {
     'Executor': 'executors', 'InProcessExecutor': 'executors', 'dask_executor': 'executors',
     'EngineError': 'executors',
     'run_sweep': 'sweep', 'SweepProgress': 'sweep',
+    'Job': 'jobs', 'JobStore': 'jobs', 'JobProgress': 'jobs', 'make_jobs': 'jobs',
+    'run_job': 'jobs', 'run_jobs': 'jobs', 'package_fingerprint': 'jobs',
 }
 
 __all__ = sorted(_SUBMODULE_OF)

@@ -17,10 +17,10 @@ redone: finished results are already with the client.
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from typing import Any, Protocol
 
-from .tasks import RunOutcome, Task, run_task
+from .tasks import run_task
 
 DEFAULT_RETRIES = 3
 """Extra attempts of a task that raised, on any worker."""
@@ -34,12 +34,17 @@ class EngineError(RuntimeError):
 
 
 class Executor(Protocol):
-    """Runs tasks and yields each with its outcomes, in any order."""
+    """Runs tasks and yields each with its answer, in any order.
+
+    ``function`` is what runs each task: :func:`~.tasks.run_task` for a batch of
+    closed-loop runs (the default), :func:`~.jobs.run_job` for study jobs.
+    """
 
     kind: str
     workers: int
 
-    def run(self, tasks: Iterable[Task]) -> Iterator[tuple[Task, list[RunOutcome]]]: ...
+    def run(self, tasks: Iterable[Any],
+            function: Callable[[Any], Any] = run_task) -> Iterator[tuple[Any, Any]]: ...
 
     def close(self) -> None: ...
 
@@ -50,9 +55,10 @@ class InProcessExecutor:
     kind = 'in-process'
     workers = 1
 
-    def run(self, tasks: Iterable[Task]) -> Iterator[tuple[Task, list[RunOutcome]]]:
+    def run(self, tasks: Iterable[Any],
+            function: Callable[[Any], Any] = run_task) -> Iterator[tuple[Any, Any]]:
         for task in tasks:
-            yield task, run_task(task)
+            yield task, function(task)
 
     def close(self) -> None:
         pass
@@ -82,10 +88,11 @@ class DaskExecutor:
         self.workers = len(client.scheduler_info()['workers'])
         self.address = client.scheduler.address
 
-    def run(self, tasks: Iterable[Task]) -> Iterator[tuple[Task, list[RunOutcome]]]:
+    def run(self, tasks: Iterable[Any],
+            function: Callable[[Any], Any] = run_task) -> Iterator[tuple[Any, Any]]:
         from distributed import as_completed
 
-        futures = {self.client.submit(run_task, task, retries=self.retries, pure=False): task
+        futures = {self.client.submit(function, task, retries=self.retries, pure=False): task
                    for task in tasks}
         if not futures:
             return
@@ -95,8 +102,7 @@ class DaskExecutor:
                 try:
                     outcomes = future.result()
                 except Exception as error:   # KilledWorker, a task that kept raising, ...
-                    raise EngineError(f'task {task.index} (runs {task.run_indices[0]}-'
-                                      f'{task.run_indices[-1]}) failed on the cluster: '
+                    raise EngineError(f'{task.describe()} failed on the cluster: '
                                       f'{type(error).__name__}: {error}') from error
                 yield task, outcomes
         finally:

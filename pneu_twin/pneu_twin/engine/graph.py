@@ -15,11 +15,12 @@ The bag is analysed with the 2 % band (the runner's); other bands are refused.
 """
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
+from typing import Any
 
 from .executors import EngineError
-from .tasks import RunOutcome, Task
+from .tasks import RunOutcome, Task, run_task
 
 GRAPH_BAND = 0.02
 """The band the graph runner analyses its bags with."""
@@ -41,8 +42,12 @@ class GraphExecutor:
         self.folder = Path(folder)
         self.workers = jobs
 
-    def run(self, tasks: Iterable[Task]) -> Iterator[tuple[Task, list[RunOutcome]]]:
+    def run(self, tasks: Iterable[Task],
+            function: Callable[[Task], Any] = run_task) -> Iterator[tuple[Task, list[RunOutcome]]]:
         from ..study.doe_runner import Scenario, TrialPlan, run_trials
+
+        if function is not run_task:
+            raise EngineError('the graph executor runs closed-loop runs only, not study jobs')
 
         self.folder.mkdir(parents=True, exist_ok=True)
         for task in tasks:

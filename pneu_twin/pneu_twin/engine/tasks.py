@@ -87,6 +87,9 @@ class Task:
     runs: tuple[RunSpec, ...] = field(repr=False)
     fingerprint: str = field(repr=False)
 
+    def describe(self) -> str:
+        return f'task {self.index} (runs {self.run_indices[0]}-{self.run_indices[-1]})'
+
     @property
     def digest(self) -> str:
         """sha-256 of the task's inputs and the model code: the resume key."""
