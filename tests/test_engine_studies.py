@@ -15,9 +15,6 @@ from __future__ import annotations
 import csv
 import json
 import logging
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -25,6 +22,7 @@ import pytest
 from pneu_twin.calibration import resolve_free, table_reference_from_csv
 from pneu_twin.calibration.engine_jobs import EngineEvaluator
 from pneu_twin.calibration.residuals import Evaluator
+from pneu_twin.cli import main as pneu_main
 from pneu_twin.engine.executors import InProcessExecutor
 from pneu_twin.model.closed_loop import StepScenario
 from pneu_twin.model.params import load_params
@@ -46,10 +44,13 @@ def cluster():
         yield local
 
 
-def pneu(*args: str) -> subprocess.CompletedProcess[str]:
-    done = subprocess.run([sys.executable, '-m', 'pneu_twin.cli', *args], capture_output=True,
-                          text=True, timeout=400, env=os.environ.copy())
-    assert done.returncode == 0, done.stderr[-3000:]
+def pneu(capsys, *args: str):
+    """The real command in this process (its imports are paid once per test session,
+    which matters on a loaded machine); returns the captured stdout and stderr."""
+    capsys.readouterr()
+    status = pneu_main(list(args))
+    done = capsys.readouterr()
+    assert status == 0, done.err[-3000:]
     return done
 
 
@@ -62,16 +63,17 @@ def without_times(value):
     return value
 
 
-def fidelity(out, *engine: str) -> tuple[dict, str]:
-    done = pneu('fidelity', '--reading', *READINGS, *FIDELITY_BUDGET, '--json',
+def fidelity(capsys, out, *engine: str) -> tuple[dict, str]:
+    done = pneu(capsys, 'fidelity', '--reading', *READINGS, *FIDELITY_BUDGET, '--json',
                 '--out', str(out), *engine)
-    return json.loads(done.stdout), done.stderr
+    return json.loads(done.out), done.err
 
 
-def test_fidelity_is_identical_in_process_on_local_workers_and_on_a_scheduler(cluster, tmp_path):
-    alone, _ = fidelity(tmp_path / 'alone')
-    two, _ = fidelity(tmp_path / 'two', '--workers', '2')
-    remote, _ = fidelity(tmp_path / 'remote', '--scheduler', cluster.scheduler_address)
+def test_fidelity_is_identical_in_process_on_local_workers_and_on_a_scheduler(cluster, tmp_path,
+                                                                             capsys):
+    alone, _ = fidelity(capsys, tmp_path / 'alone')
+    two, _ = fidelity(capsys, tmp_path / 'two', '--workers', '2')
+    remote, _ = fidelity(capsys, tmp_path / 'remote', '--scheduler', cluster.scheduler_address)
     assert alone['engine'] == {'kind': 'in-process', 'workers': 1}
     assert two['engine'] == {'kind': 'local-cluster', 'workers': 2}
     assert remote['engine'] == {'kind': 'scheduler', 'workers': 2}
@@ -86,18 +88,18 @@ def test_fidelity_is_identical_in_process_on_local_workers_and_on_a_scheduler(cl
     written = json.loads((tmp_path / 'alone' / 'fidelity.json').read_text())
     assert strip(written) == strip(alone)
     # a rerun in the same folder resumes both jobs (none run again) and says the same
-    again, stderr = fidelity(tmp_path / 'alone')
+    again, stderr = fidelity(capsys, tmp_path / 'alone')
     assert '2 of 2 jobs resumed' in stderr, stderr
     assert again['readings'] == alone['readings']        # wall times included: loaded
     assert len(list((tmp_path / 'alone' / 'jobs').glob('*.json'))) == 2
 
 
-def test_fidelity_jobs_is_a_deprecated_alias_with_a_one_line_notice(tmp_path):
-    done = pneu('fidelity', '--reading', 'two-term', '--jobs', '1', '--json',
+def test_fidelity_jobs_is_a_deprecated_alias_with_a_one_line_notice(tmp_path, capsys):
+    done = pneu(capsys, 'fidelity', '--reading', 'two-term', '--jobs', '1', '--json',
                 '--out', str(tmp_path / 'f'))
-    notices = [line for line in done.stderr.splitlines() if 'deprecated' in line]
+    notices = [line for line in done.err.splitlines() if 'deprecated' in line]
     assert notices == ['pneu fidelity: --jobs is deprecated: no flag runs in this process']
-    assert json.loads(done.stdout)['engine'] == {'kind': 'in-process', 'workers': 1}
+    assert json.loads(done.out)['engine'] == {'kind': 'in-process', 'workers': 1}
 
 
 @pytest.fixture(scope='module')
@@ -113,15 +115,14 @@ def short_table(tmp_path_factory) -> str:
     return str(path)
 
 
-def calibrate(table: str, *engine: str) -> dict:
-    done = pneu('calibrate', '--reference', table, *CALIBRATION, '--json', *engine)
-    return json.loads(done.stdout)
+def calibrate(capsys, table: str, *engine: str) -> dict:
+    done = pneu(capsys, 'calibrate', '--reference', table, *CALIBRATION, '--json', *engine)
+    return json.loads(done.out)
 
 
-def test_calibration_is_identical_in_process_and_on_a_scheduler(
-        cluster, short_table):
-    alone = calibrate(short_table)
-    remote = calibrate(short_table, '--scheduler', cluster.scheduler_address)
+def test_calibration_is_identical_in_process_and_on_a_scheduler(cluster, short_table, capsys):
+    alone = calibrate(capsys, short_table)
+    remote = calibrate(capsys, short_table, '--scheduler', cluster.scheduler_address)
     assert without_times(remote) == without_times(alone)
     # two local fits ran (one job each), and the answer is at least as good as both
     assert len(alone['starts']) == 2
