@@ -49,6 +49,12 @@ LINGER_S = 2 * CHECK_PERIOD_S
 # data crosses between participants before they have discovered each other, and from
 # then on the periodic check and the run id catch it.  1 s covers the usual case.
 DISCOVERY_SETTLE_S = 1.0
+# How long `pneu launch` looks for a twin already on a user-set domain before starting
+# [s].  1 s missed a running real-time graph once in a CI rehearsal (the second graph
+# then started, and both were voided by the guards); the probe returns as soon as it
+# finds one, so only a free domain pays the whole wait.
+PROBE_S = 3.0
+PROBE_POLL_S = 0.05
 RUN_ID_PREFIX = 'pneu_run:'
 RUN_ID_HEX = 12      # hex digits: every id has the same length (bulk CDR decoding)
 
@@ -225,12 +231,15 @@ def twin_publisher_topics() -> tuple[str, ...]:
     return tuple(f(axis) for f in (state_topic, valve_topic, axis_setpoint_topic) for axis in AXES)
 
 
-def probe_domain(settle_s: float = DISCOVERY_SETTLE_S) -> list[tuple[str, str]]:
-    """Twin nodes already on this process's ROS domain, after ``settle_s`` of discovery.
+def probe_domain(timeout_s: float = PROBE_S) -> list[tuple[str, str]]:
+    """Twin nodes already on this process's ROS domain, looked for up to ``timeout_s``.
 
-    Uses its own rclpy context (created and shut down here).
+    Uses its own rclpy context (created and shut down here).  Discovery runs in DDS
+    threads; the graph is read every :data:`PROBE_POLL_S` and the first twin found ends
+    the wait.
 
-    :returns: (topic, node) for every publisher on :func:`twin_publisher_topics`.
+    :returns: (topic, node) for every publisher on :func:`twin_publisher_topics`; empty
+        when none was seen within ``timeout_s``.
     """
     import rclpy
     from rclpy.context import Context
@@ -241,12 +250,14 @@ def probe_domain(settle_s: float = DISCOVERY_SETTLE_S) -> list[tuple[str, str]]:
         node = Node('pneu_domain_probe', context=context, enable_rosout=False,
                     start_parameter_services=False)
         try:
-            time.sleep(settle_s)   # discovery runs in DDS threads; nothing to spin
-            found = []
-            for topic in twin_publisher_topics():
-                for info in node.get_publishers_info_by_topic(topic):
-                    found.append((topic, _qualified(info.node_namespace, info.node_name)))
-            return found
+            deadline = time.monotonic() + timeout_s
+            while True:
+                found = [(topic, _qualified(info.node_namespace, info.node_name))
+                         for topic in twin_publisher_topics()
+                         for info in node.get_publishers_info_by_topic(topic)]
+                if found or time.monotonic() >= deadline:
+                    return found
+                time.sleep(PROBE_POLL_S)   # nothing to spin: discovery is DDS's own
         finally:
             node.destroy_node()
     finally:
