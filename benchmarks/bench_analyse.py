@@ -101,7 +101,8 @@ def measure(tool: str, path: Path, repeat: int) -> dict[str, float]:
 
 
 def write_bag(path: Path, minutes: float) -> float:
-    from pneu_twin.bag.synthetic import write_synthetic_run
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # a test helper since issue 13
+    from tests.helpers.synthetic import write_synthetic_run
     duration_s = 60.0 * minutes
     levels = (0.02, 0.12, 0.05, 0.10)
     steps = tuple((1.0 + 10.0 * k, levels[k % len(levels)]) for k in range(int(duration_s // 10)))

@@ -11,7 +11,6 @@ import pytest
 
 from pneu_twin.domain import DomainLease, claim_domain
 
-REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope='session', autouse=True)

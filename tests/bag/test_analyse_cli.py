@@ -14,7 +14,7 @@ from mcap.reader import make_reader
 
 from pneu_twin.bag import BagWriter
 from pneu_twin.bag import cdr
-from pneu_twin.bag.synthetic import SHARE_A, write_synthetic_run
+from tests.helpers.synthetic import SHARE_A, write_synthetic_run
 from pneu_twin.cli import main
 
 TAU_S = 0.1

@@ -19,11 +19,10 @@ from pneu_twin.analysis import analyse_run
 from pneu_twin.analysis.bag_analysis import analyse_bag
 from pneu_twin.analysis.streaming import NotStreamable, StreamingAnalysis, _SpacingCounts
 from pneu_twin.bag import read_run, read_topics
-from pneu_twin.bag.synthetic import write_synthetic_run
 from pneu_twin.bag.writer import BagWriter
+from tests.helpers import DEMO_BAG
+from tests.helpers.synthetic import write_synthetic_run
 
-REPO = Path(__file__).resolve().parents[1]
-DEMO_BAG = REPO / 'bags' / 'demo-step.mcap'
 
 
 def _ns(stamp) -> int:

@@ -17,7 +17,8 @@ from mcap.writer import Writer as McapWriter
 from pneu_twin.bag import BagError, BagWriter, OfferedQos, read_run, read_topics
 from pneu_twin.bag import cdr
 from pneu_twin.bag.schemas import ros2msg_schema, type_hash
-from pneu_twin.bag.synthetic import write_synthetic_run
+from tests.helpers import REPO
+from tests.helpers.synthetic import write_synthetic_run
 from pneu_twin.bag.topics import TWIN_TOPICS
 
 TYPES = (cdr.SETPOINT, cdr.CYLINDER_STATE, cdr.VALVE_COMMAND, cdr.CLOCK)
@@ -488,10 +489,11 @@ def test_writer_refuses_to_overwrite_and_unknown_types(tmp_path):
 
 def test_cores_are_ros_free_and_do_not_load_matplotlib():
     code = ('import sys; import pneu_twin.analysis, pneu_twin.bag, pneu_twin.plots, '
-            'pneu_twin.bag.synthetic; '
+            'tests.helpers.synthetic; '
             'bad = [m for m in ("rclpy", "matplotlib", "rosbags", "mcap_ros2") '
             'if m in sys.modules]; print(bad); sys.exit(1 if bad else 0)')
-    done = subprocess.run([sys.executable, '-c', code], env=os.environ.copy(),
+    # from the repository root: the synthetic writer is a test helper (``tests.helpers``)
+    done = subprocess.run([sys.executable, '-c', code], env=os.environ.copy(), cwd=REPO,
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stdout + done.stderr
 

@@ -25,8 +25,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E
 from pneu_interfaces.msg import CylinderState, Setpoint, ValveCommand  # noqa: E402
 from pneu_twin.bag import BagError, read_topics  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
+from tests.helpers import REPO  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[1]
 INSTALLED_RECORDER = REPO / 'install' / 'pneu_twin' / 'lib' / 'pneu_twin' / 'recorder'
 STREAMS = {'/pneu/a/state': CylinderState, '/pneu/b/state': CylinderState,
            '/pneu/a/valve': ValveCommand, '/pneu/b/valve': ValveCommand, '/clock': Clock}

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO
+from tests.helpers import REPO
 
 PYTHON_PACKAGES = ('pneu_twin', 'pneu_control')
 

@@ -17,7 +17,7 @@ rclpy = pytest.importorskip('rclpy')
 
 from rclpy.duration import Duration  # noqa: E402
 
-from graph_helpers import STATE_COLUMNS, StateRecorder, run_lockstep  # noqa: E402
+from tests.helpers.graph import STATE_COLUMNS, StateRecorder, run_lockstep  # noqa: E402
 from pneu_control.qos import (SETPOINT_QOS, SETPOINT_TOPIC, VALVE_QOS,  # noqa: E402
                               axis_setpoint_topic, set_stamp, valve_topic)
 from pneu_interfaces.msg import Setpoint, ValveCommand  # noqa: E402

@@ -19,7 +19,7 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from helpers.processes import Pneu  # noqa: E402
+from tests.helpers.processes import Pneu  # noqa: E402
 from pneu_twin.model.closed_loop import StepScenario, simulate  # noqa: E402
 from pneu_twin.model.params import load_params  # noqa: E402
 

@@ -5,7 +5,6 @@ import math
 import signal
 import subprocess
 import time
-from pathlib import Path
 
 import pytest
 
@@ -14,8 +13,9 @@ from rclpy.node import Node  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 
 from pneu_interfaces.msg import CylinderState, Setpoint, ValveCommand  # noqa: E402
+from tests.helpers import HELPERS  # noqa: E402
 
-HELPER = Path(__file__).parent / 'helpers' / 'echo_node.py'
+HELPER = HELPERS / 'echo_node.py'
 
 
 def wait_for_ready(process, timeout_s: float) -> None:

@@ -15,7 +15,7 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from graph_helpers import STATE_COLUMNS, run_lockstep  # noqa: E402
+from tests.helpers.graph import STATE_COLUMNS, run_lockstep  # noqa: E402
 from pneu_twin.model.closed_loop import StepScenario, simulate  # noqa: E402
 from pneu_twin.model.params import load_params  # noqa: E402
 from pneu_twin.run import AxisSeries  # noqa: E402

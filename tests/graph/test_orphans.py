@@ -15,7 +15,7 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from helpers.processes import Pneu, alive, node_pids  # noqa: E402
+from tests.helpers.processes import Pneu, alive, node_pids  # noqa: E402
 
 pytestmark = pytest.mark.ros
 

@@ -17,7 +17,7 @@ from pneu_control.qos import SETPOINT_QOS, VALVE_QOS  # noqa: E402
 from pneu_interfaces.msg import CylinderState, Setpoint, ValveCommand  # noqa: E402
 from pneu_twin.launcher import Launcher, NodeSpec  # noqa: E402
 
-from graph_helpers import StateRecorder  # noqa: E402
+from tests.helpers.graph import StateRecorder  # noqa: E402
 
 pytestmark = pytest.mark.ros
 

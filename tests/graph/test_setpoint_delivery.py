@@ -21,7 +21,7 @@ from pneu_interfaces.msg import Setpoint  # noqa: E402
 from pneu_twin.launcher import Launcher, graph_for_params  # noqa: E402
 from pneu_twin.model.params import load_params  # noqa: E402
 
-from graph_helpers import StateRecorder  # noqa: E402
+from tests.helpers.graph import StateRecorder  # noqa: E402
 
 pytestmark = pytest.mark.ros
 

@@ -12,7 +12,7 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from helpers.processes import Pneu  # noqa: E402
+from tests.helpers.processes import Pneu  # noqa: E402
 
 pytestmark = pytest.mark.ros
 

@@ -1,6 +1,6 @@
-"""Synthetic recordings of the twin, written with :class:`~.writer.BagWriter` (no ROS).
+"""Synthetic recordings of the twin, written with :class:`pneu_twin.bag.writer.BagWriter` (no ROS).
 
-For the benchmark and the tests: a run whose answer is known.  Each cylinder follows
+A test fixture (also used by ``benchmarks/bench_analyse.py``): a run whose answer is known.  Each cylinder follows
 its setpoint (90 % of a move to A, 10 % to B, as the splitter splits it) as a
 first-order lag, so every step settles at ``-tau ln(band)`` after it is commanded.
 """
@@ -12,12 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import cdr
-from .recording_info import TopicLoss
-from .schemas import OfferedQos
-from .topics import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC, STATE_A_TOPIC,
-                     STATE_B_TOPIC)
-from .writer import BagWriter
+from pneu_twin.bag import cdr
+from pneu_twin.bag.recording_info import TopicLoss
+from pneu_twin.bag.schemas import OfferedQos
+from pneu_twin.bag.topics import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC,
+                                  STATE_A_TOPIC, STATE_B_TOPIC)
+from pneu_twin.bag.writer import BagWriter
 
 SHARE_A = 0.9
 STATE_QOS = OfferedQos(depth=10)

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from model_helpers import paper, with_options, with_valves
+from tests.helpers.model import paper, with_options, with_valves
 from pneu_twin.model import kernel
 from pneu_twin.model.closed_loop import StepScenario, simulate
 from pneu_twin.model.params import ParameterError, load_params, params_from_dict

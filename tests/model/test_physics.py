@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from model_helpers import paper, with_options
+from tests.helpers.model import paper, with_options
 from pneu_twin.model import kernel
 from pneu_twin.model.closed_loop import StepScenario, simulate, simulate_batch
 from pneu_twin.model.plant import CommandError, Plant

@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from model_helpers import motion_intervals, paper, with_friction, with_options, with_valves
+from tests.helpers.model import motion_intervals, paper, with_friction, with_options, with_valves
 from pneu_control.logic import p_law_voltage
 from pneu_twin.model import kernel
 from pneu_twin.model.closed_loop import StepScenario, simulate

@@ -257,8 +257,8 @@ def test_the_layout_topics_are_in_a_recorded_bag_with_their_fields():
     live-only derived one, as ros2msg/cdr with the fields the panels read."""
     from mcap.reader import make_reader
 
-    from conftest import REPO
-    with open(REPO / 'bags' / 'demo-step.mcap', 'rb') as stream:
+    from tests.helpers import DEMO_BAG
+    with open(DEMO_BAG, 'rb') as stream:
         summary = make_reader(stream).get_summary()
     channels = {c.topic: c for c in summary.channels.values()}
     refs = layout_references(load_layout())

@@ -1,0 +1,1 @@
+"""MCAP bags: writing, reading, analysis of recordings, the recorder node."""

@@ -1,0 +1,1 @@
+"""Calibration and the fidelity study against the paper."""

@@ -1,0 +1,1 @@
+"""The `pneu` command line and the workspace build."""

@@ -1,0 +1,1 @@
+"""Model core tests: physics, numerics, stick-slip friction, step figures."""

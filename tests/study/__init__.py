@@ -1,0 +1,1 @@
+"""Studies: Taguchi, DOE through the graph, robust design, the sweep engine."""

@@ -1,0 +1,1 @@
+"""The live view: core, command line, graph."""
