@@ -1,5 +1,5 @@
 """`pneu fidelity` and `pneu calibrate` on the sweep engine: the same study in-process,
-with `--workers 2` and on the address of a LocalCluster started here gives identical
+with `--workers 2` and on the address of a LocalCluster (the study area's) gives identical
 JSON (wall times and the engine's own entry aside; the calibration is compared
 in-process against the scheduler: `--workers` is the same flag code, and a second
 cold cluster costs tens of seconds on a loaded machine); a fidelity rerun with the same
@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import csv
 import json
-import logging
 
 import numpy as np
 import pytest
@@ -33,15 +32,6 @@ FIDELITY_BUDGET = ('--starts', '1', '--max-nfev', '1')
 CALIBRATION = ('--free', 'friction.coulomb_n', 'control.gain_v_per_m', '--starts', '3',
                '--refine', '2', '--max-nfev', '2', '--profile-points', '2', '--duration', '1.5')
 TIMES = ('wall_s', 'wall_time_s')   # wall times differ between runs, nothing else may
-
-
-@pytest.fixture(scope='module')
-def cluster():
-    from distributed import LocalCluster
-
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None, silence_logs=logging.ERROR) as local:
-        yield local
 
 
 def pneu(capsys, *args: str):
@@ -69,6 +59,7 @@ def fidelity(capsys, out, *engine: str) -> tuple[dict, str]:
     return json.loads(done.out), done.err
 
 
+@pytest.mark.slow   # about 40 s: three engines, each fitting a reading (opt-in: -m slow)
 def test_fidelity_is_identical_in_process_on_local_workers_and_on_a_scheduler(cluster, tmp_path,
                                                                              capsys):
     alone, _ = fidelity(capsys, tmp_path / 'alone')

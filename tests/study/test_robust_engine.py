@@ -1,9 +1,9 @@
 """The engine on Dask: the same study in-process, with `--workers 2` and on the address
-of a LocalCluster started here gives identical JSON; a worker process killed while it
-runs a task costs only its tasks, and the sweep still equals the in-process one.
+of a LocalCluster gives identical JSON; a worker process killed while it runs a task
+costs only its tasks, and the sweep still equals the in-process one.
 
-One module-scoped 2-worker LocalCluster (processes) serves the scheduler-address and
-the killed-worker tests; `--workers 2` starts the command's own.
+The area's 2-worker LocalCluster (processes; the conftest's ``cluster``) serves the
+scheduler-address and the killed-worker tests; `--workers 2` starts the command's own.
 """
 from __future__ import annotations
 
@@ -22,27 +22,8 @@ from pneu_twin.engine.sweep import run_sweep
 from pneu_twin.study.robust_study import RobustConfig, plan_study
 
 DURATION_S = 1.5
-NOISE_L4 = ('factors:\n  load_mass_kg: [2.0, 4.0]\n  friction_scale: [0.7, 1.3]\n'
-            '  move_m: [0.01, 0.02]\n')
 # engine-dependent entries; everything else must be identical
 VARYING = ('engine', 'config')
-
-
-@pytest.fixture(scope='module')
-def noise_file(tmp_path_factory) -> str:
-    path = tmp_path_factory.mktemp('noise') / 'noise-l4.yaml'
-    path.write_text(NOISE_L4)
-    return str(path)
-
-
-@pytest.fixture(scope='module')
-def cluster():
-    from distributed import LocalCluster
-    import logging
-
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None, silence_logs=logging.ERROR) as local:
-        yield local
 
 
 def robust(out, noise_file, *engine: str) -> dict:

@@ -2,7 +2,7 @@
 output folder, no Dask imported, the command's outputs and its bad-input lines.
 
 Runs are short (DURATION_S) so the suite stays fast; the L4 noise file has three
-factors so that the outer array is full.
+factors so that the outer array is full (``noise_file``, in the conftest).
 """
 from __future__ import annotations
 
@@ -22,20 +22,11 @@ from pneu_twin.engine.tasks import plan_tasks
 from pneu_twin.study.robust_study import PAPER_OPTIMUM, RobustConfig, plan_study, run_robust
 
 DURATION_S = 1.5
-NOISE_L4 = ('factors:\n  load_mass_kg: [2.0, 4.0]\n  friction_scale: [0.7, 1.3]\n'
-            '  move_m: [0.01, 0.02]\n')
 
 
 def pneu(*args: str, timeout: float = 300.0) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, '-m', 'pneu_twin.cli', *args], capture_output=True,
                           text=True, timeout=timeout, env=os.environ.copy())
-
-
-@pytest.fixture(scope='module')
-def noise_file(tmp_path_factory) -> str:
-    path = tmp_path_factory.mktemp('noise') / 'noise-l4.yaml'
-    path.write_text(NOISE_L4)
-    return str(path)
 
 
 @pytest.fixture(scope='module')

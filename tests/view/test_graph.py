@@ -165,6 +165,7 @@ def test_live_view_relays_the_graph_and_moves_it_from_a_client(typestore):
     assert re.search(r'client setpoints accepted 2 refused 2', view), view
 
 
+@pytest.mark.slow   # about 40 s: 10 s of plant time at 1 kHz to overflow every buffer (-m slow)
 def test_lockstep_run_with_a_client_that_never_reads():
     """Lock-step with the view at 1 kHz and a client that stops reading at once: every step
     is taken, no command is stale, the view keeps relaying to the end, the client lost
