@@ -1,7 +1,9 @@
-"""Real-time mode over real DDS: the loop holds its period; a dead controller's valve is centred.
+"""Real-time mode over real DDS: plant time follows the wall clock; a dead controller's
+valve is centred.
 
 The plant, both controllers and the splitter run as separate processes; this
-process publishes a setpoint and records the states with their arrival times.
+process publishes a setpoint, records the states, and reads when the plant published
+each state of B (the DDS source timestamp, the plant's own system clock).
 """
 from __future__ import annotations
 
@@ -13,7 +15,7 @@ import pytest
 
 pytest.importorskip('rclpy')
 
-from tests.helpers.graph import StateRecorder  # noqa: E402
+from tests.helpers.graph import PublicationTimes, StateRecorder  # noqa: E402
 from pneu_twin.launcher import Launcher, LatchedSetpoint, graph_for_params  # noqa: E402
 from pneu_twin.model.params import load_params  # noqa: E402
 from pneu_twin.plant_node import DEFAULT_COMMAND_TIMEOUT_S  # noqa: E402
@@ -22,6 +24,16 @@ pytestmark = pytest.mark.ros
 
 PERIOD_NS = 1_000_000
 TIMEOUT_S = DEFAULT_COMMAND_TIMEOUT_S   # 0.1 s tripped with healthy controllers under load
+WINDOW_S = 2.0
+# the plant reads its steady clock, then the system clock for the stamps' origin
+CLOCK_READ_S = 0.002
+# A late tick publishes the last MAX_CATCH_UP (20) due states at once, so a healthy plant
+# publishes a state up to 20 ms after its plant time, more if the tick itself is
+# descheduled (two busy loops: up to LAG_MEASURED); a plant whose clock ran 5 % slow
+# would lag 150 ms after the 3 s before the window, one that never caught up a starved
+# start by the starvation throughout.
+LAG_MEDIAN_S = 0.1
+LAG_MAX_S = 0.5
 
 
 def test_realtime_period_and_command_timeout():
@@ -29,6 +41,7 @@ def test_realtime_period_and_command_timeout():
     specs = graph_for_params(params, 'paper', sim_time=False,
                              plant_parameters={'command_timeout_s': TIMEOUT_S})
     recorder = StateRecorder('realtime_test')
+    published = None
     setpoint = None
     try:
         with Launcher(out=None) as launcher:
@@ -39,19 +52,36 @@ def test_realtime_period_and_command_timeout():
             assert recorder.spin_until(lambda: ctrl_b.wait_for_line('setpoint b', 0) and
                                        plant.wait_for_line('commands arriving', 0) and
                                        len(arrivals) > 0, 60.0), plant.output()
-            # --- the period, over 2 s of wall time once both controllers answer
+            # --- plant time follows the wall clock: the states published in 2 s of wall
+            # time once both controllers answer.  Not the mean period of their arrivals
+            # here: a plant catching up after a starved start rightly publishes faster
+            # than the wall clock, with right stamps.
+            published = PublicationTimes('b', 'realtime_test_publications')
+            assert recorder.spin_until(lambda: published.drain() > 0, 30.0), 'no state of B'
             recorder.spin_until(lambda: False, 0.3)
-            start = len(arrivals)
-            recorder.spin_until(lambda: False, 2.0)
-            window = arrivals[start:]
-            stamps = np.array([s for s, _ in window], dtype=np.int64)
-            times = np.array([t for _, t in window])
-            # on the plant's grid; a plant starved of CPU may leave periods unpublished
-            # (an overrun), never stamp off-grid or fall behind the wall clock
+            start_ns = time.time_ns()
+            recorder.spin_until(lambda: False, WINDOW_S, every=published.drain)
+            end_ns = time.time_ns()
+            assert recorder.spin_until(lambda: published.drain() >= end_ns, 30.0)
+            published.close()
+            window = published.published_between(start_ns, end_ns)
+            stamps, lag_s = window[:, 0], (window[:, 1] - window[:, 0]) * 1e-9
+            window_s = (end_ns - start_ns) * 1e-9     # WINDOW_S, more if this process starved
+            report = (f'{len(window)} states published in {window_s:.3f} s, plant time behind '
+                      f'the wall clock: min {lag_s.min() * 1e3:.2f} median '
+                      f'{np.median(lag_s) * 1e3:.2f} max {lag_s.max() * 1e3:.2f} ms')
+            print(report)
+            # on the plant's grid, in order; a plant starved of CPU may leave periods
+            # unpublished (an overrun), never stamp off-grid
             steps = np.diff(stamps)
             assert np.all(steps % PERIOD_NS == 0) and steps.min() > 0, 'states on the 1 ms grid'
-            period = (times[-1] - times[0]) / ((stamps[-1] - stamps[0]) / PERIOD_NS)
-            assert abs(period - 1e-3) < 0.05e-3, f'mean period {period * 1e3:.4f} ms'
+            # the stamps span the window as the wall clock did (both ends within the lag)
+            assert abs((stamps[-1] - stamps[0]) * 1e-9 - window_s) < LAG_MAX_S, report
+            # a state is published once due, never ahead of the wall clock ...
+            assert lag_s.min() > -CLOCK_READ_S, report
+            # ... and never far behind it
+            assert np.median(lag_s) < LAG_MEDIAN_S, report
+            assert lag_s.max() < LAG_MAX_S, report
             # --- a killed controller: its valve is centred within the timeout
             assert not plant.wait_for_line('valve b: last command', 0)
             t_kill = time.monotonic()
@@ -60,10 +90,13 @@ def test_realtime_period_and_command_timeout():
                                        5.0), plant.output()
             detected_s = time.monotonic() - t_kill
             assert detected_s < TIMEOUT_S + 0.5, detected_s
-            # ... and the plant keeps running
-            n_before = len(recorder.recording.arrivals['a'])
-            recorder.spin_until(lambda: False, 0.5)
-            assert len(recorder.recording.arrivals['a']) - n_before > 300
+            # ... and the plant keeps running: A's plant time advances 0.3 s more (by
+            # stamps, not by a count of states: a starved plant rightly leaves some
+            # unpublished, and this process may read them late)
+            a_arrivals = recorder.recording.arrivals['a']
+            resumed_ns = a_arrivals[-1][0] + 300 * PERIOD_NS
+            assert recorder.spin_until(lambda: a_arrivals[-1][0] >= resumed_ns, 5.0), \
+                plant.output()[-3000:]
             assert plant.returncode is None
             line = next(l for l in plant.lines if 'valve b: last command' in l)
             age = float(line.split('last command ')[1].split(' s old')[0])
@@ -71,4 +104,6 @@ def test_realtime_period_and_command_timeout():
     finally:
         if setpoint is not None:
             setpoint.close()
+        if published is not None:
+            published.close()
         recorder.close()

@@ -81,6 +81,51 @@ class StateRecorder:
         rclpy.try_shutdown(context=self.context)
 
 
+class PublicationTimes:
+    """When the plant published each state of one axis, by its own clock.
+
+    Every DDS sample carries the writer's source timestamp (the publishing process's
+    system clock, the clock real-time plant stamps are taken from), so the plant's lag
+    behind the wall clock is measured where it arises, whatever this process's own delay
+    in reading (a starved test process reads late, not the plant).  No executor: the
+    samples wait in the reader's history until :meth:`drain` takes them all at once
+    (this rclpy's EventsExecutor hands no message info to callbacks, and a Python
+    executor, one wait per sample, reads slower than 1 kHz on a loaded machine).
+    """
+
+    def __init__(self, axis: str, name: str = 'publication_times') -> None:
+        self.context = Context()
+        rclpy.init(context=self.context, args=[])
+        self.node = Node(name, context=self.context, enable_rosout=False)
+        self.samples: list[tuple[int, int]] = []    # (stamp [ns], source timestamp [ns])
+        self._subscription = self.node.create_subscription(
+            CylinderState, state_topic(axis), lambda _msg: None, RECORD_QOS)
+
+    def drain(self, at_most: int = 2000) -> int:
+        """Take the samples received so far (at most ``at_most``: a call never holds up its
+        caller for long); returns the latest source timestamp [ns] (0 before the first)."""
+        handle = self._subscription.handle
+        with handle:
+            for _ in range(at_most):
+                taken = handle.take_message(CylinderState, False)
+                if taken is None:
+                    break
+                msg, info = taken
+                self.samples.append((stamp_ns(msg.header.stamp), int(info['source_timestamp'])))
+        return self.samples[-1][1] if self.samples else 0
+
+    def published_between(self, start_ns: int, end_ns: int) -> np.ndarray:
+        """(n, 2) int64 array of (stamp, source timestamp) [ns] published in [start, end)."""
+        rows = [s for s in self.samples if start_ns <= s[1] < end_ns]
+        return np.array(rows, dtype=np.int64).reshape(-1, 2)
+
+    def close(self) -> None:
+        """Stop reading (the samples stay); a second call does nothing."""
+        if self.context.ok():
+            self.node.destroy_node()
+            rclpy.try_shutdown(context=self.context)
+
+
 @dataclass
 class LockstepRun:
     recording: Recording
