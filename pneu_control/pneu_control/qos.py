@@ -1,81 +1,36 @@
-"""Topic names and QoS of the twin's node graph (one place, used by every node and `pneu`).
+"""rclpy QoS profiles of the twin's topics, made from the contract's plain specs.
 
-| topic                                  | reliability | durability      | history        | why |
-|----------------------------------------|-------------|-----------------|----------------|-----|
-| ``/pneu/setpoint``                     | reliable    | transient_local | keep_last 1    | a setpoint is a state, not an event: a late splitter still gets the current one |
-| ``/pneu/a/setpoint``, ``/pneu/b/setpoint`` | reliable | transient_local | keep_last 1    | latched by the splitter, so a (re)started controller gets the current setpoint |
-| ``/pneu/a/state``, ``/pneu/b/state``   | reliable    | volatile        | keep_last 10000 | lock-step needs every state delivered |
-| ``/pneu/a/valve``, ``/pneu/b/valve``   | reliable    | volatile        | keep_last 10000 | lock-step advances only on an answer; an answer must not be dropped |
-| ``/clock``                             | reliable    | volatile        | keep_last 10000 | sim-time followers must see every tick (rosgraph convention is best-effort; reliable lets subscribers of either kind match) |
-
-Why 10000 and not 10: the handshake partners (plant, controllers) never have more
-than one sample in flight, so for them depth 1 would do; the depth is for the
-readers outside the handshake (the recorder, a test, a plot).  A reliable
-keep-last writer drops its oldest sample once its history is full, acknowledged
-or not, so a recorder starved of CPU for more than depth periods loses samples
-(with depth 10 and 100 a recorder at start-up on a loaded machine lost 50-90
-samples per topic; with 1000, nine L9 trials two at a time beside other work lost up
-to a third of a 5 s run).  10000 samples = 10 s of backlog at 1 kHz, under a MB per
-topic, allocated only as the backlog grows.  The lock-step plant does not wait for
-readers outside the handshake: waiting for acknowledgements costs a heartbeat
-period (seconds) per wait in Fast DDS.
-
-A best-effort subscriber matches a reliable publisher (a live plot may use it); a
-reliable subscriber does not match a best-effort publisher, and a transient_local
-subscriber does not match a volatile publisher.  So the splitter takes
-``/pneu/setpoint`` (and the recorder every setpoint topic) through the three
-subscriptions of :data:`SETPOINT_INPUT_QOS`: latched setpoints (also for a
-splitter started later), ROS's default profile (``ros2 topic pub`` with its
-defaults, a bridge) and best-effort clients; a sample several deliver is applied once.  A ``ros2 topic pub`` on a full ROS install
-may pass ``--qos-durability transient_local`` so that a splitter started later
-still gets the setpoint; a volatile publication reaches a running splitter.
+Topic names, types and the QoS table with its reasons are in
+:mod:`pneu_control.contract`.
 """
 from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-SETPOINT_TOPIC = '/pneu/setpoint'
-CLOCK_TOPIC = '/clock'
-AXES = ('a', 'b')
+from . import contract
+from .contract import AXES, CLOCK_TOPIC, SETPOINT_TOPIC  # noqa: F401  (users' names, for now)
+from .contract import axis_setpoint_topic, state_topic, valve_topic  # noqa: F401
+
+_RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
+                'best_effort': ReliabilityPolicy.BEST_EFFORT}
+_DURABILITY = {'transient_local': DurabilityPolicy.TRANSIENT_LOCAL,
+               'volatile': DurabilityPolicy.VOLATILE}
 
 
-def axis_setpoint_topic(axis: str) -> str:
-    return f'/pneu/{axis}/setpoint'
+def profile(spec: contract.QosSpec) -> QoSProfile:
+    """The rclpy profile of a contract QoS spec (keep-last history)."""
+    return QoSProfile(depth=spec.depth, history=HistoryPolicy.KEEP_LAST,
+                      reliability=_RELIABILITY[spec.reliability],
+                      durability=_DURABILITY[spec.durability])
 
 
-def state_topic(axis: str) -> str:
-    return f'/pneu/{axis}/state'
-
-
-def valve_topic(axis: str) -> str:
-    return f'/pneu/{axis}/valve'
-
-
-SETPOINT_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
-                          reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-STATE_QOS = QoSProfile(depth=10_000, history=HistoryPolicy.KEEP_LAST,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
-VALVE_QOS = QoSProfile(depth=10_000, history=HistoryPolicy.KEEP_LAST,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
-# The other subscriptions of a setpoint input.  A reliable transient_local reader
-# refuses volatile writers, so beside SETPOINT_QOS (latched setpoints, served to a
-# late joiner) a setpoint input also subscribes reliable/volatile (ROS's default
-# profile: `ros2 topic pub`, bridges; reliable, so a sample sent while the reader is
-# still discovering the writer is repaired, not lost) and best-effort/volatile
-# (sensor-data clients).  A sample more than one of them delivers is taken once.
-SETPOINT_DEFAULT_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
-                                  reliability=ReliabilityPolicy.RELIABLE,
-                                  durability=DurabilityPolicy.VOLATILE)
-SETPOINT_ANY_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
-                              reliability=ReliabilityPolicy.BEST_EFFORT,
-                              durability=DurabilityPolicy.VOLATILE)
-SETPOINT_INPUT_QOS = (SETPOINT_QOS, SETPOINT_DEFAULT_QOS, SETPOINT_ANY_QOS)
-CLOCK_QOS = QoSProfile(depth=10_000, history=HistoryPolicy.KEEP_LAST,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
+SETPOINT_QOS = profile(contract.SETPOINT_QOS)
+STATE_QOS = profile(contract.STATE_QOS)
+VALVE_QOS = profile(contract.VALVE_QOS)
+CLOCK_QOS = profile(contract.CLOCK_QOS)
+SETPOINT_DEFAULT_QOS = profile(contract.SETPOINT_DEFAULT_QOS)
+SETPOINT_ANY_QOS = profile(contract.SETPOINT_ANY_QOS)
+SETPOINT_INPUT_QOS = tuple(profile(spec) for spec in contract.SETPOINT_INPUT_QOS)
 
 
 def stamp_ns(stamp) -> int:
