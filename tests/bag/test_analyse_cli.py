@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
+from pneu_control.contract import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC,
+                                   STATE_A_TOPIC, STATE_B_TOPIC)
 from pneu_twin.bag import BagWriter
 from pneu_twin.bag import cdr
 from tests.helpers.synthetic import SHARE_A, write_synthetic_run
@@ -97,8 +99,8 @@ def bad_bags(tmp_path: Path) -> dict[str, tuple[Path, str]]:
     text.write_text('not a bag')
     no_states = tmp_path / 'no_states.mcap'
     with BagWriter(no_states) as writer:
-        writer.add_topic('/pneu/setpoint')
-        writer.write('/pneu/setpoint', cdr.encode_message(cdr.SETPOINT, {'position': 0.1}), 1)
+        writer.add_topic(SETPOINT_TOPIC)
+        writer.write(SETPOINT_TOPIC, cdr.encode_message(cdr.SETPOINT, {'position': 0.1}), 1)
     no_change = tmp_path / 'no_change.mcap'
     write_synthetic_run(no_change, duration_s=1.0, steps=())
     return {'not mcap': (text, 'not an MCAP file'),
@@ -148,18 +150,18 @@ def write_with_mcap_ros2(path: Path, *, hole_s: tuple[float, float] | None = Non
             ns = origin_ns + int(round(t_s * 1e9))
             return {'stamp': {'sec': ns // 10**9, 'nanosec': ns % 10**9}, 'frame_id': ''}
         t_step = 0.5
-        writer.write_message('/pneu/setpoint', setpoint,
+        writer.write_message(SETPOINT_TOPIC, setpoint,
                              {'header': stamp(t_step), 'position': 0.1},
                              log_time=origin_ns + int(t_step * 1e9))
         for t_sp, a, b in axis_setpoints:
-            for topic, value in (('/pneu/a/setpoint', a), ('/pneu/b/setpoint', b)):
+            for topic, value in ((SETPOINT_A_TOPIC, a), (SETPOINT_B_TOPIC, b)):
                 writer.write_message(topic, setpoint, {'header': stamp(t_sp), 'position': value},
                                      log_time=origin_ns + int(t_sp * 1e9))
         for k in range(int(duration_s * 1000) + 1):
             t = k * DT
             if hole_s and hole_s[0] < t < hole_s[1]:
                 continue
-            for topic, share in (('/pneu/a/state', SHARE_A), ('/pneu/b/state', 1 - SHARE_A)):
+            for topic, share in ((STATE_A_TOPIC, SHARE_A), (STATE_B_TOPIC, 1 - SHARE_A)):
                 x = 0.0 if t < t_step else share * 0.1 * (1 - math.exp(-(t - t_step) / TAU_S))
                 writer.write_message(topic, state, {
                     'header': stamp(t), 'position': x, 'velocity': 0.0,
@@ -271,7 +273,7 @@ def test_a_bag_with_one_corrupt_chunk_is_analysed_where_readable(capsys, bag, tm
     assert code == 0, err
     data = json.loads(out)
     (note,) = [n for n in data['notes'] if 'skipped' in n]
-    assert 'skipped the chunk at bytes' in note and '/pneu/a/state' in note
+    assert 'skipped the chunk at bytes' in note and STATE_A_TOPIC in note
     assert 'CRC' in note or 'corrupt' in note
     # The hole it leaves is seen as a gap by the step it falls in.
     hole_step = [s for s in data['steps']

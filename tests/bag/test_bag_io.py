@@ -14,12 +14,12 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 
+from pneu_control.contract import SETPOINT_TOPIC, STATE_A_TOPIC, STATE_B_TOPIC, TWIN_TOPICS
 from pneu_twin.bag import BagError, BagWriter, OfferedQos, read_run, read_topics
 from pneu_twin.bag import cdr
 from pneu_twin.bag.schemas import ros2msg_schema, type_hash
 from tests.helpers import REPO
 from tests.helpers.synthetic import write_synthetic_run
-from pneu_twin.bag.topics import TWIN_TOPICS
 
 TYPES = (cdr.SETPOINT, cdr.CYLINDER_STATE, cdr.VALVE_COMMAND, cdr.CLOCK)
 
@@ -181,8 +181,8 @@ def test_writer_cuts_rclpys_trailing_padding_and_rosbags_accepts_it(tmp_path):
     raw = serialize_message(state) + b'\x00' * 12
     path = tmp_path / 'pad.mcap'
     with BagWriter(path) as writer:
-        writer.add_topic('/pneu/a/state')
-        writer.write('/pneu/a/state', raw, log_time_ns=5)
+        writer.add_topic(STATE_A_TOPIC)
+        writer.write(STATE_A_TOPIC, raw, log_time_ns=5)
     store = get_typestore(Stores.EMPTY)
     with Reader(path) as reader:
         (connection,) = reader.connections
@@ -240,7 +240,7 @@ def shuffled_states(n: int = 300, seed: int = 3):
     items = []
     for k in range(n):
         stamp = (k + 1) * 1_000_000
-        for topic, share in (('/pneu/a/state', 0.9), ('/pneu/b/state', 0.1)):
+        for topic, share in ((STATE_A_TOPIC, 0.9), (STATE_B_TOPIC, 0.1)):
             x = share * 0.1 * (1 - np.exp(-max(k - 50, 0) / 20.0))
             items.append((topic, cdr.CYLINDER_STATE, {
                 'header.stamp.sec': stamp // 10**9, 'header.stamp.nanosec': stamp % 10**9,
@@ -248,8 +248,8 @@ def shuffled_states(n: int = 300, seed: int = 3):
                 'pressure_rod': 2e5}, stamp + 123))
     # Stamped by a publisher on another clock (as a wall-clock stamp in a sim-time run):
     # the setpoint's time is its receipt, the log_time.
-    items.append(('/pneu/setpoint', cdr.SETPOINT, {'header.stamp.sec': 1_797_000_000,
-                                                   'position': 0.1}, 51_000_000))
+    items.append((SETPOINT_TOPIC, cdr.SETPOINT, {'header.stamp.sec': 1_797_000_000,
+                                                 'position': 0.1}, 51_000_000))
     random.Random(seed).shuffle(items)
     return items
 
@@ -272,9 +272,9 @@ def test_reads_a_rosbag2_folder_written_by_rosbags_in_shuffled_order(tmp_path):
     writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
     connections = {}
     with writer:
-        for topic, msgtype in (('/pneu/a/state', cdr.CYLINDER_STATE),
-                               ('/pneu/b/state', cdr.CYLINDER_STATE),
-                               ('/pneu/setpoint', cdr.SETPOINT)):
+        for topic, msgtype in ((STATE_A_TOPIC, cdr.CYLINDER_STATE),
+                               (STATE_B_TOPIC, cdr.CYLINDER_STATE),
+                               (SETPOINT_TOPIC, cdr.SETPOINT)):
             connections[topic] = writer.add_connection(
                 topic, msgtype, msgdef=ros2msg_schema(msgtype), rihs01=type_hash(msgtype))
         for topic, msgtype, fields, log_time in shuffled_states():
@@ -334,13 +334,13 @@ def test_reads_an_unchunked_file_without_a_summary(tmp_path):
 def test_topics_without_stamps_fall_back_to_log_time(tmp_path):
     path = tmp_path / 'nostamp.mcap'
     with BagWriter(path) as writer:
-        for topic in ('/pneu/a/state', '/pneu/b/state', '/pneu/setpoint'):
+        for topic in (STATE_A_TOPIC, STATE_B_TOPIC, SETPOINT_TOPIC):
             writer.add_topic(topic)
         for k in range(100):
-            for topic in ('/pneu/a/state', '/pneu/b/state'):
+            for topic in (STATE_A_TOPIC, STATE_B_TOPIC):
                 writer.write(topic, cdr.encode_message(cdr.CYLINDER_STATE, {
                     'position': 0.0 if k < 10 else 0.05}), log_time_ns=(100 - k) * 10**7)
-        writer.write('/pneu/setpoint', cdr.encode_message(cdr.SETPOINT, {'position': 0.05}),
+        writer.write(SETPOINT_TOPIC, cdr.encode_message(cdr.SETPOINT, {'position': 0.05}),
                      log_time_ns=5 * 10**7)
     run = read_run(path)
     np.testing.assert_allclose(run.a.t_s, np.arange(1, 101) * 1e-2)   # sorted log times
@@ -375,8 +375,8 @@ def test_not_an_mcap_file(tmp_path):
 def test_a_bag_without_state_topics(tmp_path):
     path = tmp_path / 'setpoints_only.mcap'
     with BagWriter(path) as writer:
-        writer.add_topic('/pneu/setpoint')
-        writer.write('/pneu/setpoint', cdr.encode_message(cdr.SETPOINT, {'position': 0.1}), 1)
+        writer.add_topic(SETPOINT_TOPIC)
+        writer.write(SETPOINT_TOPIC, cdr.encode_message(cdr.SETPOINT, {'position': 0.1}), 1)
     with pytest.raises(BagError, match=r'no state messages on /pneu/a/state and /pneu/b/state'):
         read_run(path)
 
@@ -408,7 +408,7 @@ def test_a_truncated_bag_is_read_up_to_its_last_complete_chunk(tmp_path, good_ba
     assert run.truncated and not full.truncated
     with open(good_bag, 'rb') as stream:
         before = sum(1 for _, channel, message in make_reader(stream).iter_messages(
-            topics=['/pneu/a/state'], log_time_order=False)
+            topics=[STATE_A_TOPIC], log_time_order=False)
             if message.log_time <= chunks[k - 1].message_end_time)
     assert 0 < len(run.a.t_s) == before < len(full.a.t_s)
     np.testing.assert_array_equal(run.a.position_m, full.a.position_m[:before])
@@ -467,7 +467,7 @@ def test_a_bag_defining_the_type_differently_is_refused(tmp_path):
         writer.start(profile='ros2', library='test')
         schema = writer.register_schema(cdr.CYLINDER_STATE, 'ros2msg',
                                         b'std_msgs/Header header\nfloat32 position\n')
-        channel = writer.register_channel('/pneu/a/state', 'cdr', schema)
+        channel = writer.register_channel(STATE_A_TOPIC, 'cdr', schema)
         writer.add_message(channel, 1, cdr.encode_message(cdr.CYLINDER_STATE, {}), 1)
         writer.finish()
     with pytest.raises(BagError, match='defines pneu_interfaces/msg/CylinderState as'):
@@ -504,10 +504,10 @@ def test_setpoints_are_dated_by_a_stamp_on_the_run_clock_else_by_receipt(tmp_pat
     # than any receipt on a sim clock) and an unset stamp fall back to the receipt
     path = tmp_path / 'stamped.mcap'
     with BagWriter(path) as writer:
-        for topic in ('/pneu/a/state', '/pneu/b/state', '/pneu/setpoint'):
+        for topic in (STATE_A_TOPIC, STATE_B_TOPIC, SETPOINT_TOPIC):
             writer.add_topic(topic)
         for k in range(100):
-            for topic in ('/pneu/a/state', '/pneu/b/state'):
+            for topic in (STATE_A_TOPIC, STATE_B_TOPIC):
                 writer.write(topic, cdr.encode_message(cdr.CYLINDER_STATE, {
                     'header.stamp.nanosec': k * 10**7, 'position': 0.01 * k}),
                     log_time_ns=k * 10**7)
@@ -515,7 +515,7 @@ def test_setpoints_are_dated_by_a_stamp_on_the_run_clock_else_by_receipt(tmp_pat
                                                 (1_797_000_000 * 10**9, 5 * 10**8, 0.07),
                                                 (0, 7 * 10**8, 0.09)):
             sec, nanosec = divmod(stamp_ns, 10**9)
-            writer.write('/pneu/setpoint', cdr.encode_message(cdr.SETPOINT, {
+            writer.write(SETPOINT_TOPIC, cdr.encode_message(cdr.SETPOINT, {
                 'header.stamp.sec': sec, 'header.stamp.nanosec': nanosec,
                 'position': position}), log_time_ns=received_ns)
     run = read_run(path)

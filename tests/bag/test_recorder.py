@@ -22,15 +22,18 @@ from mcap.reader import NonSeekingReader, make_reader  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
+from pneu_control.contract import (CLOCK_TOPIC, SETPOINT_A_TOPIC, SETPOINT_B_TOPIC,  # noqa: E402
+                                   SETPOINT_TOPIC, STATE_A_TOPIC, STATE_B_TOPIC, VALVE_A_TOPIC,
+                                   VALVE_B_TOPIC)
 from pneu_interfaces.msg import CylinderState, Setpoint, ValveCommand  # noqa: E402
 from pneu_twin.bag import BagError, read_topics  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from tests.helpers import REPO  # noqa: E402
 
 INSTALLED_RECORDER = REPO / 'install' / 'pneu_twin' / 'lib' / 'pneu_twin' / 'recorder'
-STREAMS = {'/pneu/a/state': CylinderState, '/pneu/b/state': CylinderState,
-           '/pneu/a/valve': ValveCommand, '/pneu/b/valve': ValveCommand, '/clock': Clock}
-SETPOINTS = {'/pneu/setpoint': 0.1, '/pneu/a/setpoint': 0.09, '/pneu/b/setpoint': 0.01}
+STREAMS = {STATE_A_TOPIC: CylinderState, STATE_B_TOPIC: CylinderState,
+           VALVE_A_TOPIC: ValveCommand, VALVE_B_TOPIC: ValveCommand, CLOCK_TOPIC: Clock}
+SETPOINTS = {SETPOINT_TOPIC: 0.1, SETPOINT_A_TOPIC: 0.09, SETPOINT_B_TOPIC: 0.01}
 STREAM_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -74,7 +77,7 @@ class TwinPublishers:
         while True:
             for topic, publisher in self.streams.items():
                 message = self.messages[topic]
-                stamp = message.clock if topic == '/clock' else message.header.stamp
+                stamp = message.clock if topic == CLOCK_TOPIC else message.header.stamp
                 stamp.sec, stamp.nanosec = sec, nanosec
                 publisher.publish(message)
             counts = live_counts(bag)
@@ -91,7 +94,7 @@ class TwinPublishers:
             sec, nanosec = divmod(self.origin_ns + k * 1_000_000, 1_000_000_000)
             for topic in topics or self.streams:
                 message = self.messages[topic]
-                stamp = message.clock if topic == '/clock' else message.header.stamp
+                stamp = message.clock if topic == CLOCK_TOPIC else message.header.stamp
                 stamp.sec, stamp.nanosec = sec, nanosec
                 if isinstance(message, CylinderState):
                     message.position = k * 1e-6
@@ -146,7 +149,7 @@ def live_counts(path: Path, origin_ns: int | None = None) -> dict[str, int]:
 
 
 def stamps(topic: str, data) -> np.ndarray:
-    return data.columns['clock_ns' if topic == '/clock' else 'stamp_ns']
+    return data.columns['clock_ns' if topic == CLOCK_TOPIC else 'stamp_ns']
 
 
 def wait_for(path: Path, want: dict[str, int], origin_ns: int = 0,
@@ -180,7 +183,7 @@ def check_stream_values(path: Path, count: int, topics=STREAMS) -> None:
         np.testing.assert_array_equal(times[counted], np.arange(count, dtype=np.int64) * 1_000_000,
                                       err_msg=topic)
         assert np.all(np.diff(data.log_time_ns) >= 0), topic   # receive order
-    state = contents.topics['/pneu/a/state']
+    state = contents.topics[STATE_A_TOPIC]
     np.testing.assert_array_equal(state.columns['position'][stamps('', state) >= 0],
                                   np.arange(count) * 1e-6)
 
@@ -215,13 +218,13 @@ def test_sigint_leaves_a_complete_file_with_every_message(tmp_path, publishers):
     contents = read_topics(bag)
     assert not contents.truncated
     check_stream_values(bag, count)
-    setpoint = contents.topics['/pneu/setpoint'].columns['position']
+    setpoint = contents.topics[SETPOINT_TOPIC].columns['position']
     assert setpoint.tolist() == [0.1]                       # the latched one, from before
-    state = contents.topics['/pneu/a/state']
+    state = contents.topics[STATE_A_TOPIC]
     # Wall clock: log_time = receive time, publish_time = source time, just before it.
     with open(bag, 'rb') as stream:
         lags = [m.log_time - m.publish_time for _, c, m in
-                make_reader(stream).iter_messages(topics=['/pneu/a/state'])]
+                make_reader(stream).iter_messages(topics=[STATE_A_TOPIC])]
     assert len(lags) == len(state) and 0 <= min(lags) and max(lags) < 10e9
 
     # The recorder's own bag, every message, through both independent readers.
@@ -253,7 +256,7 @@ def test_sigterm_on_the_ros2_run_executable_with_sim_time(tmp_path):
     rclpy.init()
     node = Node('recorder_sim_publisher')
     try:
-        pubs = TwinPublishers(node, streams={'/clock': Clock, '/pneu/a/state': CylinderState},
+        pubs = TwinPublishers(node, streams={CLOCK_TOPIC: Clock, STATE_A_TOPIC: CylinderState},
                               sim_time_origin_ns=origin_ns, setpoints=False)
         recorder = start([str(INSTALLED_RECORDER), '--ros-args', '-p', f'output:={bag}',
                           '-p', 'use_sim_time:=true', '-p',
@@ -261,9 +264,9 @@ def test_sigterm_on_the_ros2_run_executable_with_sim_time(tmp_path):
         try:
             pubs.wait_matched()
             pubs.warm_up(bag)
-            pubs.stream(300, topics=['/clock'])          # the recorder's clock starts
+            pubs.stream(300, topics=[CLOCK_TOPIC])          # the recorder's clock starts
             pubs.stream(700)
-            wait_for(bag, {'/clock': 1000, '/pneu/a/state': 700}, origin_ns)
+            wait_for(bag, {CLOCK_TOPIC: 1000, STATE_A_TOPIC: 700}, origin_ns)
         finally:
             code, out, err = stop(recorder, signal.SIGTERM)
     finally:
@@ -272,9 +275,9 @@ def test_sigterm_on_the_ros2_run_executable_with_sim_time(tmp_path):
     assert code == 0, err
     with open(bag, 'rb') as stream:
         assert make_reader(stream).get_summary() is not None   # complete after SIGTERM
-    assert live_counts(bag, origin_ns) == {'/clock': 1000, '/pneu/a/state': 700}
+    assert live_counts(bag, origin_ns) == {CLOCK_TOPIC: 1000, STATE_A_TOPIC: 700}
     # log_time follows /clock: sim time, between the first and the last tick sent.
-    state = read_topics(bag).topics['/pneu/a/state']
+    state = read_topics(bag).topics[STATE_A_TOPIC]
     log = state.log_time_ns[stamps('', state) >= origin_ns]
     assert origin_ns <= log.min() and log.max() <= origin_ns + 999 * 1_000_000
 
@@ -333,8 +336,8 @@ def test_losses_are_counted_exactly_and_stored_in_the_bag(tmp_path):
     rclpy.init()
     node = Node('recorder_loss_publisher')
     try:
-        pub = node.create_publisher(CylinderState, '/pneu/a/state', shallow)
-        recorder = pneu_record(bag, '--topics', '/pneu/a/state')
+        pub = node.create_publisher(CylinderState, STATE_A_TOPIC, shallow)
+        recorder = pneu_record(bag, '--topics', STATE_A_TOPIC)
         try:
             deadline = time.monotonic() + 20
             while pub.get_subscription_count() == 0:
@@ -352,7 +355,7 @@ def test_losses_are_counted_exactly_and_stored_in_the_bag(tmp_path):
                     sent += 1
                     time.sleep(pause_s)
             send(300, 0.001)                           # matched and flowing
-            wait_for(bag, {'/pneu/a/state': 1}, origin_ns=0)
+            wait_for(bag, {STATE_A_TOPIC: 1}, origin_ns=0)
             recorder.send_signal(signal.SIGSTOP)       # a recorder starved of CPU
             # More than the socket buffers hold, and the writer keeps only 5.
             send(30_000, 0.0)
@@ -366,16 +369,16 @@ def test_losses_are_counted_exactly_and_stored_in_the_bag(tmp_path):
         node.destroy_node()
         rclpy.try_shutdown()
     assert code == 0, err
-    data = read_topics(bag).topics['/pneu/a/state']
-    k = np.unique(stamps('/pneu/a/state', data)) // 1_000_000
+    data = read_topics(bag).topics[STATE_A_TOPIC]
+    k = np.unique(stamps(STATE_A_TOPIC, data)) // 1_000_000
     holes = int(k[-1] - k[0] + 1 - len(k))            # independent: from the stamps
-    losses = recording_losses(bag)['/pneu/a/state']
+    losses = recording_losses(bag)[STATE_A_TOPIC]
     assert holes > 100, 'the stop must have lost samples, or the test proves nothing'
     assert losses['lost'] == holes and losses['received'] == len(data)
     assert losses['method'] == 'publication sequence numbers'
     assert f'{holes} lost' in out and f'{holes} missing by header stamps' in out
     # ... and our reader hands them to the analysis.
-    assert read_topics(bag).losses['/pneu/a/state'].lost == holes
+    assert read_topics(bag).losses[STATE_A_TOPIC].lost == holes
 
 
 SETPOINT_PROFILES = {
@@ -393,9 +396,9 @@ def test_setpoints_of_every_conventional_qos_are_recorded_once(tmp_path):
     rclpy.init()
     node = Node('recorder_qos_publisher')
     try:
-        pubs = {name: node.create_publisher(Setpoint, '/pneu/setpoint', qos)
+        pubs = {name: node.create_publisher(Setpoint, SETPOINT_TOPIC, qos)
                 for name, qos in SETPOINT_PROFILES.items()}
-        recorder = pneu_record(bag, '--topics', '/pneu/setpoint')
+        recorder = pneu_record(bag, '--topics', SETPOINT_TOPIC)
         try:
             deadline = time.monotonic() + 20
             while any(p.get_subscription_count() == 0 for p in pubs.values()):
@@ -410,7 +413,7 @@ def test_setpoints_of_every_conventional_qos_are_recorded_once(tmp_path):
             deadline = time.monotonic() + 20
             while True:
                 contents = {} if not bag.exists() else live_counts(bag)
-                if contents.get('/pneu/setpoint', 0) >= 3 or time.monotonic() > deadline:
+                if contents.get(SETPOINT_TOPIC, 0) >= 3 or time.monotonic() > deadline:
                     break
                 time.sleep(0.25)
         finally:
@@ -420,7 +423,7 @@ def test_setpoints_of_every_conventional_qos_are_recorded_once(tmp_path):
         rclpy.try_shutdown()
     assert code == 0, err
     assert 'incompatible' not in err.lower()
-    positions = read_topics(bag).topics['/pneu/setpoint'].columns['position'].tolist()
+    positions = read_topics(bag).topics[SETPOINT_TOPIC].columns['position'].tolist()
     assert sorted(positions) == sorted(want)          # each once: duplicates dropped
 
 
@@ -454,8 +457,8 @@ def test_a_full_disk_stops_the_recording_with_one_line_and_a_readable_bag(tmp_pa
     assert bag.stat().st_size <= limit
     contents = read_topics(bag)
     assert contents.truncated and contents.losses is None
-    state = contents.topics['/pneu/a/state']
-    counted = stamps('/pneu/a/state', state)
+    state = contents.topics[STATE_A_TOPIC]
+    counted = stamps(STATE_A_TOPIC, state)
     assert len(counted) > 100
     np.testing.assert_array_equal(np.diff(counted), 1_000_000)    # a whole prefix
 

@@ -8,6 +8,7 @@ import sys
 
 import pytest
 
+from pneu_control.contract import STATE_A_TOPIC
 from pneu_twin.model.closed_loop import StepScenario, simulate
 from pneu_twin.model.params import load_params
 
@@ -59,7 +60,7 @@ def test_demo_runs_the_graph_records_and_analyses(tmp_path):
     # the bag read back by an independent reader
     from mcap_ros2.reader import read_ros2_messages
     states = [m for m in read_ros2_messages(str(tmp_path / 'demo-step.mcap'),
-                                            topics=['/pneu/a/state'])]
+                                            topics=[STATE_A_TOPIC])]
     assert len(states) == 5001
     core = simulate(load_params('paper'), StepScenario(setpoint_m=0.1, duration_s=5.0))
     assert states[-1].ros_msg.position == core.states[-1, 0]

@@ -20,6 +20,7 @@ import pytest
 pytest.importorskip('rclpy')
 
 from tests.helpers.processes import Pneu  # noqa: E402
+from pneu_control.contract import STATE_A_TOPIC, STATE_B_TOPIC  # noqa: E402
 from pneu_twin.model.closed_loop import StepScenario, simulate  # noqa: E402
 from pneu_twin.model.params import load_params  # noqa: E402
 
@@ -28,7 +29,7 @@ pytestmark = pytest.mark.ros
 DURATION_S = 1.0
 N_STEPS = int(round(DURATION_S / 1e-3))
 STATE_COLUMNS = {'a': (0, 1, 2, 3), 'b': (5, 6, 7, 8)}   # x, v, P1, P2 in simulate().states
-STATE_TOPICS = ('/pneu/a/state', '/pneu/b/state')
+STATE_TOPICS = (STATE_A_TOPIC, STATE_B_TOPIC)
 
 
 def bag_states(bag: Path) -> dict[str, dict[int, tuple[float, ...]]]:

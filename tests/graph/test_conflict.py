@@ -15,6 +15,7 @@ import pytest
 
 pytest.importorskip('rclpy')
 
+from pneu_control.contract import SETPOINT_TOPIC, STATE_A_TOPIC  # noqa: E402
 from tests.helpers.processes import Pneu  # noqa: E402
 
 pytestmark = pytest.mark.ros
@@ -26,8 +27,8 @@ def bag_contents(bag) -> dict:
     """Run ids, setpoints and state stamps in a bag, decoded by the independent mcap_ros2."""
     from mcap_ros2.reader import read_ros2_messages
     runs, setpoints, stamps = set(), [], []
-    for m in read_ros2_messages(str(bag), topics=['/pneu/a/state', '/pneu/setpoint']):
-        if m.channel.topic == '/pneu/setpoint':
+    for m in read_ros2_messages(str(bag), topics=[STATE_A_TOPIC, SETPOINT_TOPIC]):
+        if m.channel.topic == SETPOINT_TOPIC:
             setpoints.append(m.ros_msg.position)
         else:
             runs.add(m.ros_msg.header.frame_id)

@@ -5,6 +5,7 @@ import os
 import subprocess
 import sys
 
+from pneu_control.contract import STATE_A_TOPIC
 from pneu_control.graph_guard import (RUN_ID_PREFIX, Endpoint, RunTracker, is_run_id,
                                       new_run_id, rival_line)
 from pneu_twin.lifeline import BrokenPipeSafe
@@ -30,9 +31,9 @@ def test_run_tracker_adopts_a_restart_but_flags_interleaving():
 
 
 def test_rival_line_names_domain_topic_and_nodes():
-    assert rival_line(7, 'plant', '/pneu/a/state', [Endpoint('/plant')]) is None
-    line = rival_line(7, 'plant', '/pneu/a/state', [Endpoint('/plant'), Endpoint('/rogue')])
-    assert 'ROS_DOMAIN_ID 7' in line and '/pneu/a/state' in line
+    assert rival_line(7, 'plant', STATE_A_TOPIC, [Endpoint('/plant')]) is None
+    line = rival_line(7, 'plant', STATE_A_TOPIC, [Endpoint('/plant'), Endpoint('/rogue')])
+    assert 'ROS_DOMAIN_ID 7' in line and STATE_A_TOPIC in line
     assert '/plant, /rogue' in line and '\n' not in line
 
 

@@ -15,6 +15,7 @@ import pytest
 
 pytest.importorskip('rclpy')
 
+from pneu_control.contract import STATE_A_TOPIC, STATE_B_TOPIC  # noqa: E402
 from tests.helpers.processes import Pneu, alive, node_pids  # noqa: E402
 
 pytestmark = pytest.mark.ros
@@ -65,7 +66,7 @@ def test_nodes_end_with_their_launcher(tmp_path, signum):
         # the recorder has flushed chunks holding states (every 0.5 s) before the launcher
         # goes; it matches the plant's writers only once discovery found them (0.1-3 s)
         assert wait_until(lambda: bag.exists() and
-                          {'/pneu/a/state', '/pneu/b/state'} <= topics_in_partial_bag(bag),
+                          {STATE_A_TOPIC, STATE_B_TOPIC} <= topics_in_partial_bag(bag),
                           30.0, step_s=0.2), launch.output()[-3000:]
         launch.proc.send_signal(signum)
         t0 = time.monotonic()
@@ -85,8 +86,8 @@ def test_nodes_end_with_their_launcher(tmp_path, signum):
     assert summary is not None and summary.statistics is not None, 'bag closed with a summary'
     counts = {summary.channels[cid].topic: n
               for cid, n in summary.statistics.channel_message_counts.items()}
-    assert counts.get('/pneu/a/state', 0) > 0, counts
+    assert counts.get(STATE_A_TOPIC, 0) > 0, counts
     from mcap_ros2.reader import read_ros2_messages
-    decoded = [m.ros_msg.position for m in read_ros2_messages(str(bag), topics=['/pneu/a/state'])]
-    assert len(decoded) == counts['/pneu/a/state'], 'every recorded state decodes'
+    decoded = [m.ros_msg.position for m in read_ros2_messages(str(bag), topics=[STATE_A_TOPIC])]
+    assert len(decoded) == counts[STATE_A_TOPIC], 'every recorded state decodes'
     assert all(0.0 <= x <= 0.3 for x in decoded), 'positions within the stroke of A'

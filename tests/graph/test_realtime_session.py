@@ -11,6 +11,7 @@ import time
 import numpy as np
 import pytest
 
+from pneu_control.contract import SETPOINT_TOPIC, STATE_A_TOPIC, valve_topic
 from pneu_twin.bag import read_run
 
 rclpy = pytest.importorskip('rclpy')
@@ -37,7 +38,7 @@ def spin_until(node: Node, condition, timeout_s: float) -> bool:
 
 def recorder_listens(node: Node) -> bool:
     return any('recorder' in info.node_name
-               for info in node.get_subscriptions_info_by_topic('/pneu/setpoint'))
+               for info in node.get_subscriptions_info_by_topic(SETPOINT_TOPIC))
 
 
 def test_realtime_run_with_a_command_line_setpoint_is_recorded_and_analysable(tmp_path):
@@ -51,9 +52,9 @@ def test_realtime_run_with_a_command_line_setpoint_is_recorded_and_analysable(tm
     seen = {'a': 0, 'b': 0}
     x_a = [0.0]
     for axis in seen:
-        watcher.create_subscription(ValveCommand, f'/pneu/{axis}/valve',
+        watcher.create_subscription(ValveCommand, valve_topic(axis),
                                     lambda _m, a=axis: seen.__setitem__(a, seen[a] + 1), latest)
-    watcher.create_subscription(CylinderState, '/pneu/a/state',
+    watcher.create_subscription(CylinderState, STATE_A_TOPIC,
                                 lambda m: x_a.__setitem__(0, m.position), latest)
     try:
         # both controllers answering (process start-up takes seconds on a loaded machine)

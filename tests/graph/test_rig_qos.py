@@ -13,6 +13,7 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 
+from pneu_control.contract import SETPOINT_A_TOPIC, STATE_A_TOPIC, VALVE_A_TOPIC  # noqa: E402
 from pneu_control.qos import SETPOINT_QOS, VALVE_QOS  # noqa: E402
 from pneu_interfaces.msg import CylinderState, Setpoint, ValveCommand  # noqa: E402
 from pneu_twin.launcher import Launcher, NodeSpec  # noqa: E402
@@ -30,10 +31,10 @@ def test_controller_answers_a_best_effort_transducer_with_a_qos_override():
     rig = StateRecorder('rig_transducer_a')
     try:
         node = rig.node
-        state_pub = node.create_publisher(CylinderState, '/pneu/a/state', qos_profile_sensor_data)
-        setpoint_pub = node.create_publisher(Setpoint, '/pneu/a/setpoint', SETPOINT_QOS)
+        state_pub = node.create_publisher(CylinderState, STATE_A_TOPIC, qos_profile_sensor_data)
+        setpoint_pub = node.create_publisher(Setpoint, SETPOINT_A_TOPIC, SETPOINT_QOS)
         answers: list[float] = []
-        node.create_subscription(ValveCommand, '/pneu/a/valve',
+        node.create_subscription(ValveCommand, VALVE_A_TOPIC,
                                  lambda m: answers.append(m.voltage), VALVE_QOS)
         spec = NodeSpec('controller_a', 'pneu_control.controller_node', {
             'axis': 'a', 'gain_v_per_m': GAIN_V_PER_M,

@@ -17,6 +17,7 @@ import pytest
 rclpy = pytest.importorskip('rclpy')
 from rclpy.qos import QoSProfile, qos_profile_sensor_data  # noqa: E402
 
+from pneu_control.contract import SETPOINT_TOPIC  # noqa: E402
 from pneu_interfaces.msg import Setpoint  # noqa: E402
 from pneu_twin.launcher import Launcher, graph_for_params  # noqa: E402
 from pneu_twin.model.params import load_params  # noqa: E402
@@ -85,7 +86,7 @@ def test_a_conventional_client_drives_the_twin(profile):
     try:
         with Launcher(out=None) as launcher:
             launcher.start(realtime_graph())
-            pub = watcher.node.create_publisher(Setpoint, '/pneu/setpoint', qos)
+            pub = watcher.node.create_publisher(Setpoint, SETPOINT_TOPIC, qos)
             assert watcher.spin_until(lambda: pub.get_subscription_count() >= 1, 60.0)
             assert launcher['splitter'].wait_for_line('reach [0,', 60.0)
             msg = Setpoint()

@@ -12,11 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pneu_control.contract import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC,
+                                   STATE_A_TOPIC, STATE_B_TOPIC)
 from pneu_twin.bag import cdr
 from pneu_twin.bag.recording_info import TopicLoss
 from pneu_twin.bag.schemas import OfferedQos
-from pneu_twin.bag.topics import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC,
-                                  STATE_A_TOPIC, STATE_B_TOPIC)
 from pneu_twin.bag.writer import BagWriter
 
 SHARE_A = 0.9

@@ -11,10 +11,12 @@ import math
 
 import pytest
 
+from pneu_control.contract import (CYLINDER_STATE_TYPE, SETPOINT_A_TOPIC, SETPOINT_TOPIC,
+                                   SETPOINT_TYPE, STATE_A_TOPIC, TWIN_TOPICS, VALVE_COMMAND_TYPE,
+                                   state_topic, valve_topic)
 from pneu_control.logic import SetpointSplitter
 from pneu_twin.bag.cdr import CYLINDER_STATE, SETPOINT
 from pneu_twin.bag.schemas import ament_prefixes
-from pneu_twin.bag.topics import TWIN_TOPICS
 from pneu_twin.view.channels import TOTAL_JSON_SCHEMA, TOTAL_TOPIC, channel_table
 from pneu_twin.view.client_setpoint import (ClientChannelInfo, ClientSetpointError, accept,
                                             check_channel)
@@ -30,8 +32,7 @@ def typestore():
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
     store = get_typestore(Stores.ROS2_JAZZY)
     types = {}
-    for msgtype in ('pneu_interfaces/msg/CylinderState', 'pneu_interfaces/msg/Setpoint',
-                    'pneu_interfaces/msg/ValveCommand'):
+    for msgtype in (CYLINDER_STATE_TYPE, SETPOINT_TYPE, VALVE_COMMAND_TYPE):
         pkg, _, name = msgtype.split('/')
         text = next(p / 'share' / pkg / 'msg' / f'{name}.msg' for p in ament_prefixes()
                     if (p / 'share' / pkg / 'msg' / f'{name}.msg').is_file()).read_text()
@@ -66,7 +67,7 @@ def test_every_twin_topic_is_a_ros2msg_cdr_channel_and_the_total_is_json():
         channel = relayed[topic.name]
         assert (channel.schema_name, channel.schema_encoding, channel.message_encoding) == \
             (topic.msgtype, 'ros2msg', 'cdr')
-    state = relayed['/pneu/a/state'].schema
+    state = relayed[STATE_A_TOPIC].schema
     # the definition with its dependencies, as rosbag2 writes it (so Foxglove can decode)
     assert 'float64 pressure_cap' in state and 'MSG: std_msgs/Header' in state
     assert 'MSG: builtin_interfaces/Time' in state
@@ -145,13 +146,13 @@ def test_memory_is_bounded():
 
 # --- client setpoints ---------------------------------------------------------------------
 
-JSON_CHANNEL = ClientChannelInfo('/pneu/setpoint', 'json', 'pneu_interfaces/msg/Setpoint')
-CDR_CHANNEL = ClientChannelInfo('/pneu/setpoint', 'cdr', 'pneu_interfaces/msg/Setpoint')
+JSON_CHANNEL = ClientChannelInfo(SETPOINT_TOPIC, 'json', SETPOINT_TYPE)
+CDR_CHANNEL = ClientChannelInfo(SETPOINT_TOPIC, 'cdr', SETPOINT_TYPE)
 
 
 def test_json_and_cdr_setpoints_are_accepted(typestore):
     assert accept(JSON_CHANNEL, b'{"position": 0.05}', PAPER_SPLIT) == 0.05
-    assert accept(ClientChannelInfo('/pneu/setpoint', 'json'), b'{"position": 0}', PAPER_SPLIT) == 0.0
+    assert accept(ClientChannelInfo(SETPOINT_TOPIC, 'json'), b'{"position": 0}', PAPER_SPLIT) == 0.0
     # the Publish panel's template carries a header: ignored, the bridge stamps
     assert accept(JSON_CHANNEL, b'{"header": {"stamp": {"sec": 1, "nanosec": 2}, "frame_id": ""},'
                                 b' "position": 0.1}', PAPER_SPLIT) == 0.1
@@ -191,9 +192,9 @@ def test_a_truncated_cdr_message_is_refused(typestore):
 
 
 @pytest.mark.parametrize('channel, field', [
-    (ClientChannelInfo('/pneu/a/setpoint', 'json'), 'topic'),
-    (ClientChannelInfo('/pneu/setpoint', 'protobuf'), 'encoding'),
-    (ClientChannelInfo('/pneu/setpoint', 'json', 'std_msgs/msg/Float64'), 'schemaName')])
+    (ClientChannelInfo(SETPOINT_A_TOPIC, 'json'), 'topic'),
+    (ClientChannelInfo(SETPOINT_TOPIC, 'protobuf'), 'encoding'),
+    (ClientChannelInfo(SETPOINT_TOPIC, 'json', 'std_msgs/msg/Float64'), 'schemaName')])
 def test_other_channels_are_refused(channel, field):
     with pytest.raises(ClientSetpointError, match=field):
         check_channel(channel)
@@ -204,8 +205,8 @@ def test_other_channels_are_refused(channel, field):
 # --- layout -------------------------------------------------------------------------------
 
 def test_message_paths_split_into_topic_and_field():
-    assert split_message_path('/pneu/a/state.position') == ('/pneu/a/state', 'position')
-    assert split_message_path('/pneu/a/state') == ('/pneu/a/state', '')
+    assert split_message_path('/pneu/a/state.position') == (STATE_A_TOPIC, 'position')
+    assert split_message_path(STATE_A_TOPIC) == (STATE_A_TOPIC, '')
     with pytest.raises(ValueError, match='topic'):
         split_message_path('position')
 
@@ -216,14 +217,14 @@ def test_the_layout_plots_what_the_issue_asks_for_on_the_view_channels():
     channels = {c.topic: c for c in channel_table()}
     assert set(refs) <= set(channels), set(refs) - set(channels)
     for axis in 'ab':
-        assert {'position', 'pressure_cap', 'pressure_rod'} <= refs[f'/pneu/{axis}/state']
-        assert 'voltage' in refs[f'/pneu/{axis}/valve']
+        assert {'position', 'pressure_cap', 'pressure_rod'} <= refs[state_topic(axis)]
+        assert 'voltage' in refs[valve_topic(axis)]
     assert {'x_m', 'setpoint_m'} <= refs[TOTAL_TOPIC]
     assert set(refs[TOTAL_TOPIC]) <= set(TOTAL_JSON_SCHEMA['properties'])
     kinds = {panel_id.split('!')[0] for panel_id in layout['configById']}
     assert {'Plot', 'RawMessages', 'Publish'} <= kinds
     publish = next(c for i, c in layout['configById'].items() if i.startswith('Publish!'))
-    assert publish['topicName'] == '/pneu/setpoint'
+    assert publish['topicName'] == SETPOINT_TOPIC
     # the panel's template is a valid setpoint for the paper preset
     assert accept(JSON_CHANNEL, publish['value'].encode(), PAPER_SPLIT) == 0.05
     # every panel the mosaic shows is configured, and every configured one is shown

@@ -15,10 +15,11 @@ import pytest
 
 rclpy = pytest.importorskip('rclpy')
 
+from pneu_control.contract import (CYLINDER_STATE_TYPE, SETPOINT_TOPIC,  # noqa: E402
+                                   SETPOINT_TYPE, STATE_A_TOPIC, TWIN_TOPICS)
 from tests.helpers.foxglove_client import FoxgloveClient, server_url  # noqa: E402
 from tests.helpers.processes import Pneu  # noqa: E402
 from pneu_twin.bag.schemas import ament_prefixes  # noqa: E402
-from pneu_twin.bag.topics import TWIN_TOPICS  # noqa: E402
 from pneu_twin.launcher import Launcher, LatchedSetpoint, NodeSpec, graph_for_params  # noqa: E402
 from pneu_twin.model.params import load_params  # noqa: E402
 
@@ -86,32 +87,32 @@ def test_live_view_relays_the_graph_and_moves_it_from_a_client(typestore):
             channel = client.got.channels[topic.name]
             assert (channel['encoding'], channel['schemaEncoding'], channel['schemaName']) == \
                 ('cdr', 'ros2msg', topic.msgtype)
-        assert 'float64 pressure_rod' in client.got.channels['/pneu/a/state']['schema']
-        client.subscribe('/pneu/a/state', '/pneu/view/total', '/pneu/setpoint')
+        assert 'float64 pressure_rod' in client.got.channels[STATE_A_TOPIC]['schema']
+        client.subscribe(STATE_A_TOPIC, '/pneu/view/total', SETPOINT_TOPIC)
 
         # the controllers answer and states flow (start-up of five processes)
-        assert client.read(lambda got: len(client.received('/pneu/a/state')) > 10, START_S)
-        states = decoded(typestore, client, '/pneu/a/state')
+        assert client.read(lambda got: len(client.received(STATE_A_TOPIC)) > 10, START_S)
+        states = decoded(typestore, client, STATE_A_TOPIC)
         assert states[-1].position < 0.005, 'A rests near 0 before any setpoint'
 
         def x_a_beyond(limit: float, above: bool = True):
             def done(_got) -> bool:
-                got = client.received('/pneu/a/state')
+                got = client.received(STATE_A_TOPIC)
                 if not got:
                     return False
-                x = typestore.deserialize_cdr(got[-1][1], 'pneu_interfaces/msg/CylinderState').position
+                x = typestore.deserialize_cdr(got[-1][1], CYLINDER_STATE_TYPE).position
                 return x > limit if above else x < limit
             return done
 
         # a setpoint from the command line: A moves to 0.9 * 0.05 = 0.045 m
         assert Pneu('setpoint', '0.05', '--timeout', '60').finish(90) == 0
-        assert client.read(x_a_beyond(0.040), MOVE_S), decoded(typestore, client, '/pneu/a/state')[-1]
+        assert client.read(x_a_beyond(0.040), MOVE_S), decoded(typestore, client, STATE_A_TOPIC)[-1]
         assert client.read(lambda got: (latest_total(client) or {}).get('setpoint_m') is not None
                            and abs(latest_total(client)['setpoint_m'] - 0.05) < 1e-12, 30.0)
 
         # X is the sum of the two states of one instant: A's part equals A's state then
         by_stamp = {s.header.stamp.sec * 10**9 + s.header.stamp.nanosec: s.position
-                    for s in decoded(typestore, client, '/pneu/a/state')}
+                    for s in decoded(typestore, client, STATE_A_TOPIC)}
         totals = [json.loads(data) for _t, data in client.received('/pneu/view/total')]
         paired = [t for t in totals
                   if t['timestamp']['sec'] * 10**9 + t['timestamp']['nsec'] in by_stamp]
@@ -121,12 +122,12 @@ def test_live_view_relays_the_graph_and_moves_it_from_a_client(typestore):
             assert total['x_a_m'] == by_stamp[stamp]
             assert total['x_m'] == total['x_a_m'] + total['x_b_m']
         # messages are logged at their plant stamp
-        t_log, data = client.received('/pneu/a/state')[-1]
-        state = typestore.deserialize_cdr(data, 'pneu_interfaces/msg/CylinderState')
+        t_log, data = client.received(STATE_A_TOPIC)[-1]
+        state = typestore.deserialize_cdr(data, CYLINDER_STATE_TYPE)
         assert t_log == state.header.stamp.sec * 10**9 + state.header.stamp.nanosec
 
         # setpoints from the client: NaN and out of range refused with the range, then 0.1
-        channel = client.advertise('/pneu/setpoint', 'json', 'pneu_interfaces/msg/Setpoint')
+        channel = client.advertise(SETPOINT_TOPIC, 'json', SETPOINT_TYPE)
         client.publish(channel, b'{"position": NaN}')
         client.publish(channel, b'{"position": 0.5}')
         assert client.read(lambda got: len(got.statuses) >= 2, 30.0), client.got.statuses
@@ -138,16 +139,16 @@ def test_live_view_relays_the_graph_and_moves_it_from_a_client(typestore):
         assert client.read(lambda got: abs((latest_total(client) or {}).get('setpoint_m', 0)
                                            - 0.1) < 1e-12, 30.0)
         # a ROS-aware client publishing CDR: back to 0.02 (A to 0.018 m)
-        Setpoint = typestore.types['pneu_interfaces/msg/Setpoint']
+        Setpoint = typestore.types[SETPOINT_TYPE]
         Header = typestore.types['std_msgs/msg/Header']
         Time = typestore.types['builtin_interfaces/msg/Time']
-        cdr = client.advertise('/pneu/setpoint', 'cdr', 'pneu_interfaces/msg/Setpoint')
+        cdr = client.advertise(SETPOINT_TOPIC, 'cdr', SETPOINT_TYPE)
         client.publish(cdr, bytes(typestore.serialize_cdr(
             Setpoint(header=Header(stamp=Time(sec=0, nanosec=0), frame_id=''), position=0.02),
-            'pneu_interfaces/msg/Setpoint')))
+            SETPOINT_TYPE)))
         assert client.read(x_a_beyond(0.025, above=False), MOVE_S)
         # what reached /pneu/setpoint: the two valid values, never a refused one
-        sent = [m.position for m in decoded(typestore, client, '/pneu/setpoint')]
+        sent = [m.position for m in decoded(typestore, client, SETPOINT_TOPIC)]
         assert sent[-2:] == [0.1, 0.02] and all(math.isfinite(v) and 0 <= v <= 0.34 for v in sent)
         client.close()
     finally:
@@ -206,7 +207,7 @@ def test_lockstep_run_with_a_client_that_never_reads():
     # now read what reached the client: the backlog and socket buffers, far from all
     stuck.read(lambda got: False, 3.0)
     stuck.close()
-    got = len(stuck.received('/pneu/a/state'))
+    got = len(stuck.received(STATE_A_TOPIC))
     print(f'relayed {relayed} states of A, the stuck client got {got}; {summary}')
     assert relayed > 200, summary
     assert got < relayed, (got, relayed)
