@@ -1,6 +1,6 @@
 """The integrator: convergence, order, flow function, options, validation.
 
-Agreement with the event-driven reference is in test_model_stick_slip.py.
+Agreement with the event-driven reference is in test_stick_slip.py.
 """
 from __future__ import annotations
 
