@@ -10,7 +10,6 @@ import os
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
 
 import pytest
 
@@ -34,18 +33,6 @@ def pneu_setpoint(value: str, *extra: str) -> tuple[subprocess.CompletedProcess,
     return done, time.monotonic() - start
 
 
-@pytest.fixture
-def busy_loops() -> Iterator[None]:
-    """Two processes spinning at 100 % CPU, as a loaded 2-core machine."""
-    loops = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(2)]
-    try:
-        yield
-    finally:
-        for loop in loops:
-            loop.kill()
-            loop.wait()
-
-
 def realtime_graph() -> list:
     return graph_for_params(load_params('paper'), 'paper', sim_time=False)
 
@@ -59,7 +46,7 @@ def test_no_splitter_is_one_line_and_status_1():
     assert took < 2 + 10, took     # the timeout plus process start-up, not a hang
 
 
-def test_every_setpoint_under_load_is_applied_and_reported(busy_loops):
+def test_every_setpoint_under_load_is_applied_and_reported(two_busy_loops):
     values = ['0.02', '0.05', '0.03', '0.08', '0.01']
     with Launcher(out=None) as launcher:
         launcher.start(realtime_graph())
