@@ -35,6 +35,8 @@ ABOVE_CORES = ('pneu_twin.launcher', 'pneu_twin.composed', 'pneu_twin.commands',
 TOPIC_LITERAL = re.compile(r'^/pneu(/|$)|^/clock$')
 TYPE_LITERAL = re.compile(r'\b(pneu_interfaces|rosgraph_msgs)/msg\b')
 DYNAMIC_IMPORTS = ('import_module', '__import__')
+ROS_PACKAGES = ('rclpy', 'pneu_interfaces', 'rosgraph_msgs', 'builtin_interfaces', 'std_msgs',
+                'rcl_interfaces')
 
 
 @dataclass(frozen=True)
@@ -193,6 +195,23 @@ def test_cores_never_import_nodes_launchers_commands_or_the_cli():
     _fail_if(offences, 'upward imports')
 
 
+def test_cores_are_ros_free():
+    """A core imports no ROS package, nor a project module that does (so it runs on a
+    machine with PyPI's numpy and scipy alone)."""
+    ros_modules = {s.module for s in sources()
+                   if any(_within(name, ROS_PACKAGES) for _, name in _imports(s))}
+    offences = []
+    for s in sources():
+        if not _within(s.module, CORES):
+            continue
+        offences += [f'{s.shown}:{line} imports {name}' for line, name in _imports(s)
+                     if _within(name, ROS_PACKAGES)]
+        offences += [f'{s.shown}:{line} imports {target}, which imports ROS'
+                     for target, line in sorted(import_graph()[s.module].items())
+                     if target in ros_modules]
+    _fail_if(sorted(set(offences)), 'ROS imports in the cores')
+
+
 def test_no_import_hidden_behind_import_module():
     offences = []
     for s in sources():
@@ -249,3 +268,10 @@ def test_docstrings_do_not_count_but_code_does():
     strings = [n for n in ast.walk(tree) if isinstance(n, ast.Constant)]
     words = _docstrings(tree)
     assert [n.value for n in strings if id(n) not in words] == ['/pneu/a/state']
+
+
+def test_a_lazy_ros_import_in_a_core_is_seen():
+    source = _planted('def f():\n    from rclpy.node import Node\n    return Node\n')
+    assert [name for _, name in _imports(source) if _within(name, ROS_PACKAGES)] == [
+        'rclpy.node.Node']
+    assert _within(source.module, CORES)
