@@ -9,9 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -29,15 +26,11 @@ from pneu_twin.study.fidelity_readings import (ReadingError, area_scale_of, read
                                                select_readings, set_parameter)
 from pneu_twin.study.fidelity_regime import p1_effect_s
 from pneu_twin.study.fidelity_two_term import two_term_stability
+from tests.helpers.processes import run_pneu as pneu
 
 READING_KEYS = {'name', 'params', 'settling_times_s', 'rmse_s', 'optimum', 'f_p1', 'sticks',
                 'plausible', 'why'}
 TABLE_IV = [2.4, 2.5, 2.6, 2.4, 2.2, 1.8, 1.5, 1.2, 1.4]
-
-
-def pneu(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, '-m', 'pneu_twin.cli', *args],
-                          env=os.environ.copy(), capture_output=True, text=True, timeout=300)
 
 
 @pytest.fixture(scope='module')

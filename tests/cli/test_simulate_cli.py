@@ -2,23 +2,16 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 
 import pytest
 
 from pneu_control.contract import STATE_A_TOPIC
 from pneu_twin.model.closed_loop import StepScenario, simulate
 from pneu_twin.model.params import load_params
+from tests.helpers.processes import run_pneu as pneu
 
 KEYS = {'settling_time_s', 'rise_time_s', 'overshoot_pct', 'peak_m', 'final_m',
         'steady_state_error_m'}
-
-
-def pneu(*args: str, cwd=None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, '-m', 'pneu_twin.cli', *args], cwd=cwd,
-                          env=os.environ.copy(), capture_output=True, text=True, timeout=300)
 
 
 def test_simulate_json_has_the_shared_layout_and_the_core_numbers():

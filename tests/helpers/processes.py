@@ -14,6 +14,16 @@ NODE_MODULES = ('pneu_twin.plant_node', 'pneu_control.controller_node',
                 'pneu_control.splitter_node', 'pneu_twin.recorder_node')
 
 
+def run_pneu(*args: str, timeout: float = 300.0,
+             cwd: Path | str | None = None) -> subprocess.CompletedProcess[str]:
+    """Run ``pneu ARGS`` in a child process to its end; its output captured as text.
+
+    :param timeout: seconds before the child is killed (and the test fails).
+    """
+    return subprocess.run([sys.executable, '-m', 'pneu_twin.cli', *args], cwd=cwd,
+                          env=os.environ.copy(), capture_output=True, text=True, timeout=timeout)
+
+
 class Pneu:
     """A ``pneu`` command in a child process, its output collected line by line."""
 

@@ -7,9 +7,6 @@ parallel, each in its own ROS domain), one more for the failure test.
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 import time
 
 import pytest
@@ -19,17 +16,13 @@ from pneu_twin.bag import read_run
 from pneu_twin.model.closed_loop import StepScenario, simulate_batch
 from pneu_twin.model.params import load_params
 from pneu_twin.model.sizes import sized_params
+from tests.helpers.processes import run_pneu as pneu
 
 pytestmark = pytest.mark.ros
 
 DURATION_S = 1.0
 PERIOD_S = 1e-3
 TRIALS = (1, 2)
-
-
-def pneu(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, '-m', 'pneu_twin.cli', *args], env=os.environ.copy(),
-                          capture_output=True, text=True, timeout=300)
 
 
 @pytest.fixture(scope='module')

@@ -20,13 +20,9 @@ from pneu_twin.engine.store import TaskStore
 from pneu_twin.engine.sweep import run_sweep
 from pneu_twin.engine.tasks import plan_tasks
 from pneu_twin.study.robust_study import PAPER_OPTIMUM, RobustConfig, plan_study, run_robust
+from tests.helpers.processes import run_pneu as pneu
 
 DURATION_S = 1.5
-
-
-def pneu(*args: str, timeout: float = 300.0) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, '-m', 'pneu_twin.cli', *args], capture_output=True,
-                          text=True, timeout=timeout, env=os.environ.copy())
 
 
 @pytest.fixture(scope='module')
