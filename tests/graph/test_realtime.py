@@ -72,11 +72,10 @@ def test_realtime_period_and_command_timeout():
                       f'{np.median(lag_s) * 1e3:.2f} max {lag_s.max() * 1e3:.2f} ms')
             print(report)
             # on the plant's grid, in order; a plant starved of CPU may leave periods
-            # unpublished (an overrun), never stamp off-grid
+            # unpublished (an overrun: a gap, seen 0.55 s at load 8 on the 2 cores, then
+            # the last 20 due states at once), never stamp off-grid
             steps = np.diff(stamps)
             assert np.all(steps % PERIOD_NS == 0) and steps.min() > 0, 'states on the 1 ms grid'
-            # the stamps span the window as the wall clock did (both ends within the lag)
-            assert abs((stamps[-1] - stamps[0]) * 1e-9 - window_s) < LAG_MAX_S, report
             # a state is published once due, never ahead of the wall clock ...
             assert lag_s.min() > -CLOCK_READ_S, report
             # ... and never far behind it
