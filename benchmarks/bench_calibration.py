@@ -26,7 +26,8 @@ from pneu_twin.calibration import (FitOptions, calibrate, resolve_free,
                                    table_reference_from_csv)
 from pneu_twin.engine.executors import InProcessExecutor, dask_executor
 from pneu_twin.model.params import load_params
-from pneu_twin.study import analyse_taguchi, paper_table_iv_path
+from pneu_twin.study.table_csv import paper_table_iv_path
+from pneu_twin.study.taguchi import analyse_taguchi
 
 DEFAULT_FREE = ('friction.breakaway_n', 'friction.coulomb_n', 'control.gain_v_per_m')
 

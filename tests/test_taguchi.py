@@ -15,9 +15,10 @@ import pyDOE3
 import pytest
 from scipy import stats
 
-from pneu_twin.study import (NotOrthogonalError, analyse_taguchi, find_orthogonality_violation,
-                             format_markdown_report, is_orthogonal, l9_design,
-                             smaller_is_better_sn_db)
+from pneu_twin.study.l9 import (NotOrthogonalError, find_orthogonality_violation, is_orthogonal,
+                                l9_design)
+from pneu_twin.study.report import format_markdown_report
+from pneu_twin.study.taguchi import analyse_taguchi, smaller_is_better_sn_db
 
 # Table III: trial -> levels of P1..P4.
 PAPER_TABLE_III = np.array([

@@ -2,36 +2,69 @@
 
 A thin face over the cores, readers and launchers: it parses arguments, calls
 them, and prints.  Each subcommand lives in its own module under
-``pneu_twin.commands`` and registers itself in :data:`COMMANDS`.
+``pneu_twin.commands`` (``add_arguments(parser)`` and ``run(args) -> int``), listed in
+:data:`COMMANDS` and imported by :func:`command_module` only when it is the one given.
 """
 from __future__ import annotations
 
 import argparse
 import sys
 from collections.abc import Callable, Sequence
-from importlib import import_module
+from types import ModuleType
 
-# name -> (module under pneu_twin.commands, one-line help); each module defines
-# `add_arguments(parser)` and `run(args) -> int`.  Only the module of the command
-# given is imported: `pneu setpoint` must not pay for numba, scipy and matplotlib
-# (seconds of CPU on a loaded machine) that other commands need.
-COMMANDS: dict[str, tuple[str, str]] = {
-    'setpoint': ('setpoint', 'send a total setpoint to a running graph; exit 0 once applied'),
-    'launch': ('launch', "start the twin's node graph"),
-    'demo': ('demo', 'the main job: the full graph on a step, recorded and analysed'),
-    'record': ('record', 'record a running graph to MCAP'),
-    'analyse': ('analyse', 'step figures of a recorded bag'),
-    'simulate': ('simulate', 'offline closed-loop step response'),
-    'taguchi': ('taguchi', 'Taguchi analysis of an L9 table'),
-    'calibrate': ('calibrate', 'fit free parameters to reference data'),
-    'doe': ('doe', 'the L9 study through the graph'),
-    'fidelity': ('fidelity', 'the twin beside the paper: readings of Table I-II against Table IV'),
-    'robust': ('robust', 'robust design: the L9 of the sizes under an outer array of noise'),
+from pneu_twin.commands.usage import UsageError
+
+# name -> one-line help, in the order of `pneu --help`
+COMMANDS: dict[str, str] = {
+    'setpoint': 'send a total setpoint to a running graph; exit 0 once applied',
+    'launch': "start the twin's node graph",
+    'demo': 'the main job: the full graph on a step, recorded and analysed',
+    'record': 'record a running graph to MCAP',
+    'analyse': 'step figures of a recorded bag',
+    'simulate': 'offline closed-loop step response',
+    'taguchi': 'Taguchi analysis of an L9 table',
+    'calibrate': 'fit free parameters to reference data',
+    'doe': 'the L9 study through the graph',
+    'fidelity': 'the twin beside the paper: readings of Table I-II against Table IV',
+    'robust': 'robust design: the L9 of the sizes under an outer array of noise',
 }
 
 
-class UsageError(Exception):
-    """A user mistake: printed as one line `pneu: error: ...`, exit status 2."""
+def command_module(name: str) -> ModuleType:
+    """The module of subcommand ``name``, imported now.
+
+    Explicit imports, one per command, and only of the command given: `pneu setpoint`
+    must not pay for numba, scipy and matplotlib (seconds of CPU on a loaded machine)
+    that other commands need.
+
+    :raises KeyError: ``name`` is not a subcommand.
+    """
+    match name:
+        case 'setpoint':
+            from pneu_twin.commands import setpoint as module
+        case 'launch':
+            from pneu_twin.commands import launch as module
+        case 'demo':
+            from pneu_twin.commands import demo as module
+        case 'record':
+            from pneu_twin.commands import record as module
+        case 'analyse':
+            from pneu_twin.commands import analyse as module
+        case 'simulate':
+            from pneu_twin.commands import simulate as module
+        case 'taguchi':
+            from pneu_twin.commands import taguchi as module
+        case 'calibrate':
+            from pneu_twin.commands import calibrate as module
+        case 'doe':
+            from pneu_twin.commands import doe as module
+        case 'fidelity':
+            from pneu_twin.commands import fidelity as module
+        case 'robust':
+            from pneu_twin.commands import robust as module
+        case _:
+            raise KeyError(name)
+    return module
 
 
 def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
@@ -43,11 +76,11 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
         prog='pneu',
         description='pneu-twin: digital twin of a two-cylinder servo-pneumatic manipulator.')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND')
-    for name, (module_name, summary) in COMMANDS.items():
+    for name, summary in COMMANDS.items():
         if name != selected:
             sub.add_parser(name, help=summary, add_help=False)
             continue
-        module = import_module(f'pneu_twin.commands.{module_name}')
+        module = command_module(name)
         command_parser = sub.add_parser(name, help=summary, description=module.__doc__)
         module.add_arguments(command_parser)
         command_parser.set_defaults(run=module.run)
@@ -94,7 +127,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == '__main__':
-    # `python -m pneu_twin.cli` (so `pneu`) runs this file as __main__, a second copy:
-    # commands raise pneu_twin.cli.UsageError, which only the importable module catches.
-    from pneu_twin.cli import main as _importable_main
-    sys.exit(_importable_main())
+    sys.exit(main())

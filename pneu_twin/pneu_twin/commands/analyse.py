@@ -15,7 +15,7 @@ from pathlib import Path
 from pneu_twin.analysis import DEFAULT_BAND, analyse_run, format_table
 from pneu_twin.analysis.bag_analysis import analyse_bag
 from pneu_twin.bag import BagError, read_run
-from pneu_twin.cli import UsageError
+from pneu_twin.commands.usage import UsageError
 from pneu_twin.commands.output import check_output_file
 
 

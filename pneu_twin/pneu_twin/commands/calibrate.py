@@ -20,7 +20,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..cli import UsageError
+from .usage import UsageError
 from .engine_options import add_engine_arguments, make_executor
 from .output import check_output_file
 

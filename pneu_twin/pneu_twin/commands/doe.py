@@ -24,7 +24,7 @@ import math
 import sys
 from pathlib import Path
 
-from pneu_twin.cli import UsageError
+from pneu_twin.commands.usage import UsageError
 
 DEFAULT_OUT = Path('study')
 

@@ -11,7 +11,7 @@ import argparse
 import sys
 from typing import Any
 
-from pneu_twin.cli import UsageError
+from pneu_twin.commands.usage import UsageError
 
 
 def add_engine_arguments(parser: argparse.ArgumentParser) -> Any:

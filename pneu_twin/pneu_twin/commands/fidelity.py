@@ -24,7 +24,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..cli import UsageError
+from .usage import UsageError
 from .engine_options import ProgressBar, add_engine_arguments, make_executor
 
 DEFAULT_OUT = Path('out/fidelity')

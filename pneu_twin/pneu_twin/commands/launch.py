@@ -31,7 +31,7 @@ import signal
 import sys
 from dataclasses import dataclass
 
-from pneu_twin.cli import UsageError
+from pneu_twin.commands.usage import UsageError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

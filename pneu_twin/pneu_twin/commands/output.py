@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 
 from pneu_twin.bag.writer import OutputPathError, check_writable
-from pneu_twin.cli import UsageError
+from pneu_twin.commands.usage import UsageError
 
 
 def check_output_file(path: str | os.PathLike[str] | None, option: str, *,

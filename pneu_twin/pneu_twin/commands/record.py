@@ -13,7 +13,7 @@ import argparse
 import sys
 
 from pneu_twin.bag import TOPICS_BY_NAME
-from pneu_twin.cli import UsageError
+from pneu_twin.commands.usage import UsageError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

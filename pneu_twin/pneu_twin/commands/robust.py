@@ -30,7 +30,7 @@ import json
 import sys
 from pathlib import Path
 
-from pneu_twin.cli import UsageError
+from pneu_twin.commands.usage import UsageError
 from pneu_twin.commands.engine_options import add_engine_arguments, make_executor
 
 DEFAULT_OUT = Path('out/robust')

@@ -16,7 +16,7 @@ import argparse
 import math
 import sys
 
-from pneu_twin.cli import UsageError
+from pneu_twin.commands.usage import UsageError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from ..cli import UsageError
+from .usage import UsageError
 from .output import check_output_file
 from ..model.closed_loop import SimulationResult, StepScenario, simulate
 from ..model.params import ParameterError, PlantParams, load_params

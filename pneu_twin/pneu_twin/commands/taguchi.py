@@ -13,7 +13,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from pneu_twin.cli import UsageError
+from pneu_twin.commands.usage import UsageError
 from pneu_twin.commands.output import check_output_file
 
 # The study is imported inside run(): `pneu` builds every subcommand's parser at

@@ -24,35 +24,7 @@ calibration's local fit from one start) goes through the same executors as
 :class:`~.jobs.Job` lists: :func:`~.jobs.run_jobs` returns their JSON answers in
 order, resuming from a :class:`~.jobs.JobStore`.
 
-The names below are loaded on first use (PEP 562), so ``import pneu_twin.engine``
-imports neither numba nor Dask.
+Import the names from their modules (``from pneu_twin.engine.sweep import
+run_sweep``): this package re-exports nothing, so ``import pneu_twin.engine.tasks``
+imports neither numba nor Dask until a run needs them.
 """
-from __future__ import annotations
-
-from importlib import import_module
-from typing import Any
-
-_SUBMODULE_OF: dict[str, str] = {
-    'RunSpec': 'tasks', 'RunOutcome': 'tasks', 'Task': 'tasks', 'plan_tasks': 'tasks',
-    'run_task': 'tasks', 'code_fingerprint': 'tasks', 'DEFAULT_BATCH_SIZE': 'tasks',
-    'TaskStore': 'store',
-    'Executor': 'executors', 'InProcessExecutor': 'executors', 'dask_executor': 'executors',
-    'EngineError': 'executors',
-    'run_sweep': 'sweep', 'SweepProgress': 'sweep',
-    'Job': 'jobs', 'JobStore': 'jobs', 'JobProgress': 'jobs', 'make_jobs': 'jobs',
-    'run_job': 'jobs', 'run_jobs': 'jobs', 'package_fingerprint': 'jobs',
-}
-
-__all__ = sorted(_SUBMODULE_OF)
-
-
-def __getattr__(name: str) -> Any:
-    if name not in _SUBMODULE_OF:
-        raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
-    value = getattr(import_module(f'.{_SUBMODULE_OF[name]}', __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_SUBMODULE_OF))

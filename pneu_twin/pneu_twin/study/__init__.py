@@ -7,35 +7,8 @@ ROS: ``pneu doe`` runs the trials through the graph and hands the levels and the
 measured responses to :func:`analyse_taguchi`; ``pneu taguchi`` does the same from a
 CSV table.
 
-The names below are loaded on first use (PEP 562): statsmodels, scipy and pyDOE3
-take about a second to import, and reading or rejecting a table needs none of them.
+Import the names from their modules (``from pneu_twin.study.taguchi import
+analyse_taguchi``): this package re-exports nothing, because statsmodels, scipy and
+pyDOE3 take about a second to import and reading or rejecting a table needs none of
+them.
 """
-from __future__ import annotations
-
-from importlib import import_module
-from typing import Any
-
-_SUBMODULE_OF: dict[str, str] = {
-    'L9_LEVEL_COUNT': 'l9', 'L9_PYDOE3_NAME': 'l9', 'NotOrthogonalError': 'l9',
-    'find_orthogonality_violation': 'l9', 'is_orthogonal': 'l9', 'l9_design': 'l9',
-    'AnovaRow': 'results', 'AnovaTable': 'results', 'ResponseTable': 'results',
-    'TaguchiAnalysis': 'results', 'TaguchiPrediction': 'results',
-    'TableError': 'table_csv', 'TaguchiTable': 'table_csv', 'read_taguchi_csv': 'table_csv',
-    'paper_table_iv_path': 'table_csv',
-    'analyse_taguchi': 'taguchi', 'smaller_is_better_sn_db': 'taguchi',
-    'format_markdown_report': 'report', 'plot_main_effects': 'plots',
-}
-
-__all__ = sorted(_SUBMODULE_OF)
-
-
-def __getattr__(name: str) -> Any:
-    if name not in _SUBMODULE_OF:
-        raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
-    value = getattr(import_module(f'.{_SUBMODULE_OF[name]}', __name__), name)
-    globals()[name] = value  # later look-ups skip this function
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_SUBMODULE_OF))

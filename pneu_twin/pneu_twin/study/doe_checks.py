@@ -169,7 +169,9 @@ def factorial_check(base, l9_optimum: Sequence[int], scenario: Scenario,
     """
     import time
 
-    from ..engine import InProcessExecutor, RunSpec, run_sweep
+    from ..engine.executors import InProcessExecutor
+    from ..engine.sweep import run_sweep
+    from ..engine.tasks import RunSpec
     from ..model.sizes import sized_params
 
     start = time.monotonic()
