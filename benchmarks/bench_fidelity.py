@@ -25,7 +25,7 @@ from pathlib import Path
 from pneu_twin.engine.executors import InProcessExecutor, dask_executor
 from pneu_twin.model.closed_loop import simulate_batch
 from pneu_twin.model.params import load_params
-from pneu_twin.model.sizes import l9_param_sets
+from pneu_twin.study.sizes import l9_param_sets
 from pneu_twin.study.fidelity_readings import select_readings
 from pneu_twin.study.fidelity_report import markdown_report, plot_study, study_dict, to_json
 from pneu_twin.study.fidelity_runner import FitBudget

@@ -30,7 +30,7 @@ from pneu_twin.model.closed_loop import StepScenario, _splitter, simulate, simul
 from pneu_twin.model.event_reference import simulate_events
 from pneu_twin.model.packing import initial_state, pack
 from pneu_twin.model.params import PlantParams, load_params
-from pneu_twin.model.sizes import factorial_param_sets, l9_param_sets
+from pneu_twin.study.sizes import factorial_param_sets, l9_param_sets
 from pneu_twin.model.stick_slip import friction_level
 
 BASELINE_SAMPLE = 3

@@ -13,6 +13,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ],
     package_data={package_name: ['presets/*.yaml', 'presets/noise/*.yaml', 'study/data/*.csv',
+                                'study/data/*.yaml',
                                 'view/*.json']},
     install_requires=['setuptools'],
     zip_safe=True,

@@ -28,7 +28,7 @@ from pneu_twin.calibration.reference import simulated_settling_time_s
 from pneu_twin.calibration.residuals import Evaluator
 from pneu_twin.model.closed_loop import SimulationResult, StepScenario, simulate, simulate_batch
 from pneu_twin.model.params import load_params
-from pneu_twin.model.sizes import sized_params
+from pneu_twin.study.sizes import sized_params
 
 SHORT = StepScenario(setpoint_m=0.1, duration_s=1.5)
 NOISE_M = 2e-4          # transducer noise of the synthetic bag [m]

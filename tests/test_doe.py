@@ -18,7 +18,7 @@ from pneu_twin.analysis import analyse_run
 from pneu_twin.bag import read_run
 from pneu_twin.model.closed_loop import StepScenario, simulate_batch
 from pneu_twin.model.params import load_params
-from pneu_twin.model.sizes import sized_params
+from pneu_twin.study.sizes import sized_params
 
 pytestmark = pytest.mark.ros
 

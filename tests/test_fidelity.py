@@ -22,7 +22,7 @@ from pneu_twin.calibration.residuals import item_params
 from pneu_twin.calibration.reference import table_reference
 from pneu_twin.cli import main as pneu_main
 from pneu_twin.model.params import load_params
-from pneu_twin.model.sizes import paper_trials, sized_params
+from pneu_twin.study.sizes import paper_trials, sized_params
 from pneu_twin.study.fidelity_metrics import stick_intervals
 from pneu_twin.study.fidelity_plausibility import design_bores, friction_bounds, judge
 from pneu_twin.study.fidelity_readings import (ReadingError, area_scale_of, reading_names,

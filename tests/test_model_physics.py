@@ -11,7 +11,7 @@ from model_helpers import paper, with_options
 from pneu_twin.model import kernel
 from pneu_twin.model.closed_loop import StepScenario, simulate, simulate_batch
 from pneu_twin.model.plant import CommandError, Plant
-from pneu_twin.model.sizes import l9_param_sets
+from pneu_twin.study.sizes import l9_param_sets
 
 
 def run_open_loop(plant: Plant, voltage_a: float, voltage_b: float, seconds: float):

@@ -168,7 +168,7 @@ def test_factorial_check_through_the_engine_equals_a_direct_batch():
     from pneu_twin.analysis import analyse_run
     from pneu_twin.model.closed_loop import StepScenario, simulate_batch
     from pneu_twin.model.params import load_params
-    from pneu_twin.model.sizes import sized_params
+    from pneu_twin.study.sizes import sized_params
     from pneu_twin.study.doe_checks import factorial_check
     from pneu_twin.study.doe_runner import Scenario
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..model.closed_loop import SimulationResult, StepScenario, simulate_batch
 from ..model.params import PlantParams
-from ..model.sizes import sized_params
+from ..study.sizes import sized_params
 from .free import FreeParameter, apply_values
 from .reference import Reference, ReferenceItem
 

@@ -68,7 +68,7 @@ def _trial_numbers(text: str | None) -> tuple[int, ...] | None:
 def _check(args: argparse.Namespace) -> None:
     from pneu_control.logic import SetpointSplitter
     from pneu_twin.model.params import ParameterError, load_params
-    from pneu_twin.model.sizes import l9_param_sets
+    from pneu_twin.study.sizes import l9_param_sets
 
     if args.jobs < 1:
         raise UsageError(f'--jobs {args.jobs} must be at least 1')

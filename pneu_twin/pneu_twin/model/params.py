@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field, fields, is_dataclass, replace
+from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any
 
@@ -267,16 +267,6 @@ class PlantParams:
             high = min(self.cylinder_a.supply_pressure_pa, self.cylinder_b.supply_pressure_pa)
             _check_range('initial.pressure_pa', init.pressure_pa, low, high, low_open=False)
 
-    def with_sizes(self, area_a_m2: tuple[float, float], stroke_a_m: float,
-                   area_b_m2: tuple[float, float], stroke_b_m: float) -> 'PlantParams':
-        """A copy with the four Taguchi size parameters replaced (validated)."""
-        return replace(
-            self,
-            cylinder_a=replace(self.cylinder_a, area_cap_m2=area_a_m2[0],
-                               area_rod_m2=area_a_m2[1], stroke_m=stroke_a_m),
-            cylinder_b=replace(self.cylinder_b, area_cap_m2=area_b_m2[0],
-                               area_rod_m2=area_b_m2[1], stroke_m=stroke_b_m))
-
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
@@ -325,7 +315,7 @@ def load_params(source: str | Path = 'paper') -> PlantParams:
     if not path.suffix and not path.exists():
         path = PRESET_DIR / f'{source}.yaml'
         if not path.is_file():
-            names = sorted(p.stem for p in PRESET_DIR.glob('*.yaml') if p.stem != 'l9_levels')
+            names = sorted(p.stem for p in PRESET_DIR.glob('*.yaml'))
             raise ParameterError(f'preset {source!r} does not exist (presets: {", ".join(names)})')
     try:
         data = yaml.safe_load(path.read_text(encoding='utf-8'))

@@ -8,7 +8,7 @@
 # Plausibility: IMPLAUSIBLE: Coulomb 18.79 N outside 1.6-18.8 N (0.5-15 % of the 29/18 mm thrust); static friction 31.65 N > 25 % of the 18 mm bore's 125 N thrust.
 # Every value without a note is as read (provenance in paper-as-read.yaml).
 # Areas in 1e-5 m^2: `pneu fidelity --reading paper-fit` evaluates the L9 at this
-# unit; `pneu doe` and the level table (presets/l9_levels.yaml) size in 1e-4 m^2.
+# unit; `pneu doe` and the level table (study/data/l9_levels.yaml) size in 1e-4 m^2.
 # Regenerate: python -m pneu_twin.study.fidelity_presets area-1e-5+seal-dissipative
 #
 cylinder_a:

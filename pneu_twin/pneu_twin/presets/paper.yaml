@@ -7,7 +7,7 @@
 # It differs from the values as read (paper-as-read.yaml, the base of every reading) in
 # three choices and the three lost friction values, fitted to Table IV inside the physical
 # bounds of the study's 56-90 mm bores (pneu_twin/study/fidelity_plausibility.py):
-#   - areas in 1e-4 m^2: the level table's unit (presets/l9_levels.yaml), and the only one
+#   - areas in 1e-4 m^2: the level table's unit (study/data/l9_levels.yaml), and the only one
 #     the printed 200 N break-away allows to move (a 1e-5 m^2 level-1 cylinder has 125 N of
 #     full thrust); the 1e-5 m^2 readings are a little closer to Table IV (0.80 s against
 #     0.88-0.91 s) but within the fit's own scatter (~0.05-0.1 s between searches);

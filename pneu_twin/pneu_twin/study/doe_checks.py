@@ -172,7 +172,7 @@ def factorial_check(base, l9_optimum: Sequence[int], scenario: Scenario,
     from ..engine.executors import InProcessExecutor
     from ..engine.sweep import run_sweep
     from ..engine.tasks import RunSpec
-    from ..model.sizes import sized_params
+    from .sizes import sized_params
 
     start = time.monotonic()
     levels = list(itertools.product((1, 2, 3), repeat=4))

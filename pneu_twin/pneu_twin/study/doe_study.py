@@ -90,7 +90,7 @@ def plan_l9(base, numbers: Sequence[int] | None = None) -> list[TrialPlan]:
     :param base: ``PlantParams`` whose sizes the levels replace.
     :param numbers: trial numbers 1-9 to keep, None for all.
     """
-    from ..model.sizes import sized_params
+    from .sizes import sized_params
     from .l9 import l9_design
 
     plans = []
@@ -110,7 +110,7 @@ def _paper_responses() -> tuple[float, ...]:
 
 def _confirm(config: StudyConfig, base, analysis, trials: Sequence[TrialResult]
              ) -> tuple[Confirmation, TrialPlan | None, TrialResult | None]:
-    from ..model.sizes import sized_params
+    from .sizes import sized_params
 
     prediction = analysis.prediction
     levels = tuple(prediction.levels)

@@ -27,7 +27,7 @@ import math
 from dataclasses import dataclass
 
 from ..model.params import PlantParams
-from ..model.sizes import sized_params
+from .sizes import sized_params
 from .fidelity_readings import DEAD_ZONE_FIELD
 
 VISCOUS_PER_BORE_N_S_M_PER_M = 1.0e4     # 10 N s/m per mm of bore

@@ -21,7 +21,7 @@ from typing import Any
 
 from ..calibration import FitOptions, calibrate, resolve_free
 from ..model.params import PRESET_DIR, PlantParams
-from ..model.sizes import sized_params
+from .sizes import sized_params
 from .fidelity_plausibility import design_bores, judge, violations
 from .fidelity_readings import Reading, select_readings
 from .fidelity_runner import evaluate, reading_reference
@@ -157,7 +157,7 @@ def paper_fit_preset(reading_name: str, out: Path) -> dict[str, Any]:
                                   'IMPLAUSIBLE: ' + why) + '.',
               'Every value without a note is as read (provenance in paper-as-read.yaml).',
               *(['Areas in 1e-5 m^2: `pneu fidelity --reading paper-fit` evaluates the L9 at this',
-                 'unit; `pneu doe` and the level table (presets/l9_levels.yaml) size in 1e-4 m^2.']
+                 'unit; `pneu doe` and the level table (study/data/l9_levels.yaml) size in 1e-4 m^2.']
                 if reading.area_scale != 1.0 else []),
               'Regenerate: python -m pneu_twin.study.fidelity_presets ' + reading.name, '']
     out.write_text(preset_text(at_optimum, header, notes))

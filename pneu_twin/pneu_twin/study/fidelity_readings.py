@@ -210,11 +210,11 @@ AREA_SCALES = (1.0, 0.1)   # Table II areas x 1e-4 m^2 or x 1e-5 m^2
 
 def area_scale_of(params: PlantParams) -> float:
     """The area unit a preset's sizes imply: 1 when its cap areas are Table II levels in
-    1e-4 m^2 (as ``presets/l9_levels.yaml`` stores them), 0.1 when in 1e-5 m^2.
+    1e-4 m^2 (as ``study/data/l9_levels.yaml`` stores them), 0.1 when in 1e-5 m^2.
 
     :raises ReadingError: areas that are no Table II level at either unit.
     """
-    from ..model.sizes import sized_params
+    from .sizes import sized_params
     levels = [sized_params(params, (lv, 1, lv, 1)) for lv in (1, 2, 3)]
     for scale in AREA_SCALES:
         if all(any(math.isclose(getattr(params, cyl).area_cap_m2,

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..model.closed_loop import simulate_batch
 from ..model.params import PlantParams, load_params
-from ..model.sizes import paper_trials
+from .sizes import paper_trials
 from .fidelity_metrics import settling_time_s
 from .fidelity_plausibility import design_bores
 from .fidelity_readings import BASE_PRESET, set_parameter

@@ -12,7 +12,7 @@ from .fidelity_runner import ReadingResult, table_iv_s
 
 def paper_summary() -> dict[str, Any]:
     """The paper's own Taguchi figures from Table IV (optimum, ranking, F of P1)."""
-    from ..model.sizes import FACTORS, paper_trials
+    from .sizes import FACTORS, paper_trials
     from .taguchi import analyse_taguchi
     analysis = analyse_taguchi(paper_trials(), table_iv_s())
     order = sorted(range(4), key=lambda j: (analysis.sn_table.rank[j], j))

@@ -30,7 +30,7 @@ from ..calibration import (FitOptions, calibrate, resolve_free, table_reference)
 from ..calibration.reference import Reference
 from ..calibration.residuals import simulate_points
 from ..model.params import ParameterError, PlantParams, load_params
-from ..model.sizes import FACTORS, paper_trials
+from .sizes import FACTORS, paper_trials
 from .fidelity_metrics import rms_error_s, settling_time_s, trial_sticks
 from .fidelity_plausibility import (DEAD_ZONE_BOUNDS_V, DesignBores, design_bores,
                                     friction_bounds, judge)

@@ -66,7 +66,7 @@ class StudyPlan:
 
     def runs_at(self, levels: Sequence[int], name: str, config: RobustConfig) -> list[RunSpec]:
         """One run per outer condition at the sizes ``levels``."""
-        from ..model.sizes import sized_params
+        from .sizes import sized_params
         from .robust_noise import apply_noise
 
         sized = sized_params(self.base, levels, name)
@@ -83,7 +83,7 @@ def plan_study(config: RobustConfig) -> StudyPlan:
     from pneu_control.logic import SetpointSplitter
 
     from ..model.params import ParameterError, load_params
-    from ..model.sizes import sized_params
+    from .sizes import sized_params
     from .l9 import l9_design
     from .robust_noise import apply_noise, load_noise, outer_conditions
 
