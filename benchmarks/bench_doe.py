@@ -51,7 +51,7 @@ def time_doe(jobs: int, processes: bool = False) -> tuple[float, int]:
 def time_factorial() -> float:
     from pneu_twin.model.params import load_params
     from pneu_twin.study.doe_checks import factorial_check
-    from pneu_twin.study.doe_runner import Scenario
+    from pneu_twin.model.closed_loop import StepScenario as Scenario
 
     base = load_params('paper')
     factorial_check(base, (3, 3, 1, 2), Scenario(0.1, 0.01))   # compile / warm up

@@ -24,9 +24,9 @@ from pneu_twin.calibration import (CalibrationError, FitOptions, Reference, allo
                                    apply_values, bag_reference, calibrate, preset_yaml,
                                    resolve_free, runs_reference, table_reference)
 from pneu_twin.calibration import residuals as residuals_module
-from pneu_twin.calibration.reference import simulated_settling_time_s
 from pneu_twin.calibration.residuals import Evaluator
-from pneu_twin.model.closed_loop import SimulationResult, StepScenario, simulate, simulate_batch
+from pneu_twin.model.closed_loop import (SimulationResult, StepScenario, settling_time_s, simulate,
+                                         simulate_batch)
 from pneu_twin.model.params import load_params
 from pneu_twin.study.sizes import sized_params
 
@@ -110,7 +110,7 @@ def test_recovery_from_a_table(smooth_base):
     truth = apply_values(smooth_base, free, [gain_true])
     levels = [(1, 1, 1, 1), (2, 2, 3, 1), (3, 3, 2, 1), (3, 2, 1, 3)]
     results = simulate_batch([sized_params(truth, lv) for lv in levels], SHORT)
-    times = [simulated_settling_time_s(r) for r in results]
+    times = [settling_time_s(r) for r in results]
     assert all(t is not None for t in times)
     rng = np.random.default_rng(3)
     observed = [t + rng.normal(0.0, NOISE_S) for t in times]
@@ -155,7 +155,7 @@ def test_not_settled_counts_as_the_duration(smooth_base):
     reference = table_reference([(1, 1, 1, 1)], [0.5], scenario=SHORT)
     free = resolve_free(['control.gain_v_per_m'], slow)
     (residual,) = Evaluator(reference, slow, free)([0.0])
-    assert simulated_settling_time_s(simulate(sized_params(slow, (1, 1, 1, 1)), SHORT)) is None
+    assert settling_time_s(simulate(sized_params(slow, (1, 1, 1, 1)), SHORT)) is None
     assert residual == pytest.approx(SHORT.duration_s - 0.5)
 
 

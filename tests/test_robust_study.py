@@ -170,7 +170,7 @@ def test_factorial_check_through_the_engine_equals_a_direct_batch():
     from pneu_twin.model.params import load_params
     from pneu_twin.study.sizes import sized_params
     from pneu_twin.study.doe_checks import factorial_check
-    from pneu_twin.study.doe_runner import Scenario
+    from pneu_twin.model.closed_loop import StepScenario as Scenario
 
     base = load_params('paper')
     scenario = Scenario(0.02, DURATION_S)

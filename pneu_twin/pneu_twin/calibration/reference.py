@@ -24,22 +24,14 @@ from typing import Protocol
 
 import numpy as np
 
-from ..analysis import analyse_run
 from ..analysis.step import DEFAULT_BAND, DEFAULT_HOLD_FRACTION
-from ..model.closed_loop import SimulationResult, StepScenario
+from ..model.closed_loop import SimulationResult, StepScenario, settling_time_s
 from ..run import Run
 from .free import CalibrationError
 
 # Trajectories are compared every 10 ms: a 1 kHz bag has ~10x more samples than the
 # step's dynamics (tens of ms and slower) need; fewer residuals keep the Jacobian small.
 DEFAULT_RESAMPLE_PERIOD_S = 0.01
-
-
-def simulated_settling_time_s(result: SimulationResult, band: float = DEFAULT_BAND) -> float | None:
-    """Total-position settling time [s] of a simulated step, as ``pneu analyse`` defines
-    it (:mod:`pneu_twin.analysis.step`); None when the response does not settle."""
-    steps = analyse_run(result.run(), band).steps
-    return steps[0].total.settling_time_s if steps else None
 
 
 class Observation(Protocol):
@@ -77,7 +69,7 @@ class SettlingTimeObservation:
 
     def simulated(self, result: SimulationResult) -> float:
         """The twin's settling time [s], the run's duration when it does not settle."""
-        value = simulated_settling_time_s(result, self.band)
+        value = settling_time_s(result, self.band)
         return result.scenario.duration_s if value is None else value
 
     def residuals(self, result: SimulationResult) -> np.ndarray:
@@ -87,7 +79,7 @@ class SettlingTimeObservation:
         out: dict[str, float | None] = {
             'observed_settling_time_s': float(np.mean(self.settling_times_s))}
         if result is not None:
-            out['simulated_settling_time_s'] = simulated_settling_time_s(result, self.band)
+            out['simulated_settling_time_s'] = settling_time_s(result, self.band)
         return out
 
 

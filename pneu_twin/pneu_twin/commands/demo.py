@@ -12,8 +12,6 @@ import argparse
 import os
 from pathlib import Path
 
-import numpy as np
-
 # out/ is not tracked: a demo run leaves the checkout clean (bags/ ships a reference run)
 DEFAULT_OUT = Path('out/demo')
 SETPOINT_M = 0.1
@@ -40,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     from . import analyse, launch
     from ..analysis import analyse_run
     from ..bag import read_run
-    from ..model.closed_loop import StepScenario, simulate
+    from ..model.closed_loop import StepScenario, position_gap, simulate
     from ..model.params import load_params
 
     if not args.out.is_dir():
@@ -70,8 +68,7 @@ def run(args: argparse.Namespace) -> int:
         print(f'pneu demo: error: the bag holds {len(recorded.a.t_s)} states of A and '
               f'{len(recorded.b.t_s)} of B; the run had {n}')
         return 1
-    gap_m = max(np.abs(recorded.a.position_m[:n] - offline.states[:n, 0]).max(),
-                np.abs(recorded.b.position_m[:n] - offline.states[:n, 5]).max())
+    gap_m = position_gap(recorded, offline).max_m
     print(f'\npneu demo: graph vs offline simulation of the same step: '
           f'largest position difference {gap_m * 1e3:.3g} mm over {n} samples')
     print(f'pneu demo: wrote {bag}, {args.out / (args.name + ".json")}, '

@@ -131,11 +131,11 @@ class _ProgressLine:
 def run(args: argparse.Namespace) -> int:
     _check(args)
     trials = _trial_numbers(args.trials)
-    from pneu_twin.study.doe_runner import Scenario
+    from pneu_twin.model.closed_loop import StepScenario
     from pneu_twin.study.doe_study import StudyConfig, run_study
 
     config = StudyConfig(out=args.out, params=args.params,
-                         scenario=Scenario(args.setpoint, args.duration), jobs=args.jobs,
+                         scenario=StepScenario(args.setpoint, args.duration), jobs=args.jobs,
                          trials=trials, confirm=not args.no_confirm,
                          factorial=not args.no_factorial, composed=not args.processes)
     progress = _ProgressLine()

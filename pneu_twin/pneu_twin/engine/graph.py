@@ -44,7 +44,8 @@ class GraphExecutor:
 
     def run(self, tasks: Iterable[Task],
             function: Callable[[Task], Any] = run_task) -> Iterator[tuple[Task, list[RunOutcome]]]:
-        from ..study.doe_runner import Scenario, TrialPlan, run_trials
+        from ..model.closed_loop import StepScenario as Scenario
+        from ..study.doe_runner import TrialPlan, run_trials
 
         if function is not run_task:
             raise EngineError('the graph executor runs closed-loop runs only, not study jobs')

@@ -164,8 +164,7 @@ def run_task(task: Task) -> list[RunOutcome]:
         raise RuntimeError('this worker runs other model code than the client (code '
                            f'fingerprint {code_fingerprint()[:12]}, task {task.fingerprint[:12]}):'
                            ' install the same pneu-twin checkout on every worker')
-    from ..analysis import analyse_run
-    from ..model.closed_loop import StepScenario, simulate_batch
+    from ..model.closed_loop import StepScenario, settling_time_s, simulate_batch
     from ..model.params import params_from_dict
 
     first = task.runs[0]
@@ -174,7 +173,7 @@ def run_task(task: Task) -> list[RunOutcome]:
                               for run in task.runs], scenario, period_s=first.period_s)
     outcomes = []
     for run, result in zip(task.runs, results):
-        settling = analyse_run(result.run(), band=run.band).steps[0].total.settling_time_s
+        settling = settling_time_s(result, run.band)
         outcomes.append(RunOutcome(
             settling_time_s=settling, settled=settling is not None,
             response_s=settling if settling is not None else run.duration_s,

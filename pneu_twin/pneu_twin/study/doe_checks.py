@@ -12,11 +12,16 @@ import itertools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .doe_runner import Scenario, TrialResult
+from .doe_runner import TrialResult
+
+if TYPE_CHECKING:   # annotations only: importing the model costs numba's start-up
+    from ..engine.executors import Executor
+    from ..model.closed_loop import StepScenario
+    from ..model.params import PlantParams
 
 
 @dataclass(frozen=True)
@@ -117,49 +122,38 @@ def _response_key(settling_s: float | None, duration_s: float) -> tuple[float, i
     return (settling_s, 0) if settling_s is not None else (duration_s, 1)
 
 
-def _settling(result, band: float = 0.02) -> float | None:
-    from ..analysis import analyse_run
-    return analyse_run(result.run(), band=band).steps[0].total.settling_time_s
-
-
 def compare_with_offline(folder: Path, trials: Sequence[TrialResult],
                          params: Mapping[str, Mapping[str, Any]],
-                         scenario: Scenario) -> list[OfflineComparison]:
+                         scenario: StepScenario) -> list[OfflineComparison]:
     """Each successful trial's bag against ``simulate_batch`` of the same parameters.
 
     :param folder: the study folder holding ``KEY.mcap``.
     :param params: parameter dict per trial key (as written to ``KEY.yaml``).
     """
     from ..bag import read_run
-    from ..model.closed_loop import StepScenario, simulate_batch
+    from ..model.closed_loop import position_gap, settling_time_s, simulate_batch
     from ..model.params import params_from_dict
 
     done = [trial for trial in trials if trial.ok]
     if not done:
         return []
     offline = simulate_batch([params_from_dict(dict(params[trial.key])) for trial in done],
-                             StepScenario(scenario.setpoint_m, scenario.duration_s),
-                             period_s=scenario.period_s)
+                             scenario)
     out = []
     for trial, sim in zip(done, offline):
-        run = read_run(folder / f'{trial.key}.mcap')
-        n = len(sim.t_s)
-        gap_a = np.abs(run.a.position_m[:n] - sim.states[:, 0])
-        gap_b = np.abs(run.b.position_m[:n] - sim.states[:, 5])
-        position_gap = float(max(gap_a.max(), gap_b.max()))
-        final_gap = float(max(gap_a[-1], gap_b[-1]))
-        settling = _settling(sim)
+        positions = position_gap(read_run(folder / f'{trial.key}.mcap'), sim)
+        settling = settling_time_s(sim)
         graph = trial.settling_time_s
         gap = (abs(graph - settling) if graph is not None and settling is not None
                else 0.0 if graph is None and settling is None else None)
         out.append(OfflineComparison(
-            trial.key, trial.levels, graph, settling, gap, position_gap, final_gap,
-            equal=gap is not None and gap <= scenario.period_s and position_gap <= 1e-9))
+            trial.key, trial.levels, graph, settling, gap, positions.max_m, positions.final_m,
+            equal=gap is not None and gap <= scenario.period_s and positions.max_m <= 1e-9))
     return out
 
 
-def factorial_check(base, l9_optimum: Sequence[int], scenario: Scenario,
-                    executor=None) -> FactorialCheck:
+def factorial_check(base: PlantParams, l9_optimum: Sequence[int], scenario: StepScenario,
+                    executor: Executor | None = None) -> FactorialCheck:
     """Simulate all 81 size combinations offline and rank the L9 optimum among them.
 
     :param base: the base ``PlantParams`` the sizes are applied to.

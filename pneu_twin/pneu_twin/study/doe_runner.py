@@ -43,31 +43,15 @@ from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
+if TYPE_CHECKING:   # annotations only: the model's import costs numba's start-up
+    from ..model.closed_loop import StepScenario
+
 RESULT_SCHEMA = 2
 """Version of ``KEY.result.json``; a result of another version is rerun."""
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """The step every trial runs: 0 -> ``setpoint_m`` at t = 0, for ``duration_s``.
-
-    :param setpoint_m: total setpoint [m].
-    :param duration_s: plant time of each run [s].
-    :param period_s: control period [s].
-    """
-
-    setpoint_m: float = 0.1
-    duration_s: float = 5.0
-    period_s: float = 1e-3
-
-    @property
-    def samples(self) -> int:
-        """States per axis in a complete recording: steps + 1 (state 0 included)."""
-        return int(round(self.duration_s / self.period_s)) + 1
 
 
 @dataclass(frozen=True)
@@ -150,14 +134,20 @@ class Progress:
     last: TrialResult | None
 
 
-def params_hash(params: Mapping[str, Any], scenario: Scenario) -> str:
-    """sha-256 of the parameter dict and the scenario: equal hash, same recording."""
-    text = json.dumps({'params': params, 'scenario': scenario.__dict__, 'schema': RESULT_SCHEMA},
+def params_hash(params: Mapping[str, Any], scenario: StepScenario) -> str:
+    """sha-256 of the parameter dict and the scenario: equal hash, same recording.
+
+    The scenario enters by the three figures a graph trial runs (a step at t = 0 from
+    0), so results stored before the scenario class was shared still resume.
+    """
+    figures = {'setpoint_m': scenario.setpoint_m, 'duration_s': scenario.duration_s,
+               'period_s': scenario.period_s}
+    text = json.dumps({'params': params, 'scenario': figures, 'schema': RESULT_SCHEMA},
                       sort_keys=True, default=list)
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def trial_timeout_s(scenario: Scenario) -> float:
+def trial_timeout_s(scenario: StepScenario) -> float:
     """Wall-time limit of one graph run [s]: generous, the machine may be loaded.
 
     A lock-step run takes ~1.7 s of wall time per simulated second on an idle
@@ -170,7 +160,7 @@ def _paths(folder: Path, key: str) -> dict[str, Path]:
     return {ext: folder / f'{key}.{ext}' for ext in ('yaml', 'mcap', 'log', 'result.json')}
 
 
-def load_finished(folder: Path, plan: TrialPlan, scenario: Scenario) -> TrialResult | None:
+def load_finished(folder: Path, plan: TrialPlan, scenario: StepScenario) -> TrialResult | None:
     """The stored result of ``plan`` if its bag exists and its hash matches, else None."""
     paths = _paths(folder, plan.key)
     if not (paths['mcap'].is_file() and paths['result.json'].is_file()):
@@ -186,7 +176,7 @@ def load_finished(folder: Path, plan: TrialPlan, scenario: Scenario) -> TrialRes
     return TrialResult(**stored)
 
 
-def _step_at_zero(run, scenario: Scenario):
+def _step_at_zero(run, scenario: StepScenario):
     """The run with its setpoints placed at t = 0, where the lock-step graph applied them.
 
     The bag times a setpoint by its receipt on the recorder's clock; the latched
@@ -216,7 +206,7 @@ class IncompleteBag(Exception):
     """The recorder missed samples (DDS loss under load); a rerun records them all."""
 
 
-def _analyse_bag(plan: TrialPlan, bag: Path, scenario: Scenario, wall_s: float,
+def _analyse_bag(plan: TrialPlan, bag: Path, scenario: StepScenario, wall_s: float,
                  digest: str, attempts: int) -> TrialResult:
     from ..analysis import analyse_run
     from ..bag import read_run
@@ -236,7 +226,7 @@ def _analyse_bag(plan: TrialPlan, bag: Path, scenario: Scenario, wall_s: float,
         params_sha256=digest, number=plan.number, attempts=attempts)
 
 
-def _launch_command(paths: Mapping[str, Path], scenario: Scenario,
+def _launch_command(paths: Mapping[str, Path], scenario: StepScenario,
                     composed: bool = True) -> list[str]:
     return [sys.executable, '-u', '-m', 'pneu_twin.cli', 'launch', '--sim-time',
             '--params', str(paths['yaml']), '--setpoint', repr(scenario.setpoint_m),
@@ -260,7 +250,7 @@ MAX_ATTEMPTS = 3
 lock-step run is deterministic, so a rerun is the same run)."""
 
 
-def run_trial(folder: Path, plan: TrialPlan, scenario: Scenario,
+def run_trial(folder: Path, plan: TrialPlan, scenario: StepScenario,
               composed: bool = True) -> TrialResult:
     """Run one trial through the graph (unless finished before) and analyse its bag.
 
@@ -286,7 +276,7 @@ def run_trial(folder: Path, plan: TrialPlan, scenario: Scenario,
                        error=f'{result} ({MAX_ATTEMPTS} attempts; log: {paths["log"]})')
 
 
-def _attempt(paths: Mapping[str, Path], plan: TrialPlan, scenario: Scenario,
+def _attempt(paths: Mapping[str, Path], plan: TrialPlan, scenario: StepScenario,
              attempt: int, composed: bool = True) -> TrialResult | IncompleteBag:
     from ..domain import CLAIMED_DOMAIN_ENV, claim_domain
 
@@ -343,7 +333,7 @@ def _last_error(log: Path) -> str:
     return lines[-1] if lines else 'empty log'
 
 
-def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: Scenario, jobs: int = 1,
+def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario, jobs: int = 1,
                on_progress: Callable[[Progress], None] | None = None,
                composed: bool = True) -> list[TrialResult]:
     """Run ``plans`` with up to ``jobs`` graphs at once; results in plan order.

@@ -16,7 +16,8 @@ from typing import Any
 
 from .doe_checks import (Confirmation, FactorialCheck, OfflineComparison, compare_with_offline,
                          factorial_check, to_plain)
-from .doe_runner import Progress, Scenario, TrialPlan, TrialResult, run_trial, run_trials
+from ..model.closed_loop import StepScenario as Scenario
+from .doe_runner import Progress, TrialPlan, TrialResult, run_trial, run_trials
 
 FACTOR_NAMES = ('P1', 'P2', 'P3', 'P4')
 

@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..calibration.reference import simulated_settling_time_s
 from ..model import kernel as k
 from ..model.closed_loop import SimulationResult
+from ..model.closed_loop import settling_time_s as _settling_time_s
 
 # A piston is "at rest" below this speed.  With exact (set-valued) static friction a
 # stuck piston has v = 0 exactly; the tolerance only absorbs rounding.
@@ -64,7 +64,7 @@ def trial_sticks(result: SimulationResult) -> int:
 
 def settling_time_s(result: SimulationResult) -> float | None:
     """Settling time of X [s] (2 % band), None when not settled: as ``pneu simulate``."""
-    return simulated_settling_time_s(result)
+    return _settling_time_s(result)
 
 
 def rms_error_s(simulated_s: list[float | None], observed_s: list[float],
