@@ -122,7 +122,9 @@ def steps_per_s(line: str) -> float:
 
 
 def run_graph(sim_time: bool, duration_s: float, plant_parameters: dict | None = None) -> str:
-    from pneu_twin.launcher import Launcher, LatchedSetpoint, graph_for_params
+    from pneu_twin.graph_wiring import graph_for_params
+    from pneu_twin.launcher import Launcher
+    from pneu_twin.setpoint_client import LatchedSetpoint
     from pneu_twin.model.params import load_params
     specs = graph_for_params(load_params('paper'), 'paper', sim_time=sim_time,
                              duration_s=duration_s, wait_for_setpoint=sim_time,

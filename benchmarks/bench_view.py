@@ -85,7 +85,9 @@ def run_graph(sim_time: bool, duration_s: float, view: dict | None,
     time from the setpoint to the plant's exit.
     """
     from helpers.foxglove_client import server_url
-    from pneu_twin.launcher import Launcher, LatchedSetpoint, NodeSpec, graph_for_params
+    from pneu_twin.graph_wiring import NodeSpec, graph_for_params
+    from pneu_twin.launcher import Launcher
+    from pneu_twin.setpoint_client import LatchedSetpoint
     from pneu_twin.model.params import load_params
     specs = graph_for_params(load_params('paper'), 'paper', sim_time=sim_time,
                              duration_s=duration_s, wait_for_setpoint=sim_time,

@@ -18,7 +18,9 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from pneu_control.qos import STATE_QOS, stamp_ns, state_topic
 from pneu_interfaces.msg import CylinderState
-from pneu_twin.launcher import Launcher, LatchedSetpoint, graph_for_params
+from pneu_twin.graph_wiring import graph_for_params
+from pneu_twin.launcher import Launcher
+from pneu_twin.setpoint_client import LatchedSetpoint
 from pneu_twin.model.params import load_params
 
 # reader side: deep enough never to drop what the plant's writer delivers

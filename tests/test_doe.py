@@ -89,7 +89,7 @@ def test_a_second_call_resumes_without_rerunning(study):
 def test_a_changed_parameter_reruns_only_that_trial(study, tmp_path):
     """The resume check is the hash of the parameters, not the file names."""
     from pneu_twin.model.closed_loop import StepScenario as Scenario
-    from pneu_twin.study.doe_runner import TrialPlan, load_finished
+    from pneu_twin.study.doe_trials import TrialPlan, load_finished
     from pneu_twin.study.doe_study import plan_l9
 
     out = study[0]
@@ -105,7 +105,7 @@ def test_a_changed_parameter_reruns_only_that_trial(study, tmp_path):
 
 def test_a_failed_trial_is_reported_and_the_others_go_on(tmp_path):
     from pneu_twin.model.closed_loop import StepScenario as Scenario
-    from pneu_twin.study.doe_runner import TrialPlan
+    from pneu_twin.study.doe_trials import TrialPlan
     from pneu_twin.study.doe_study import StudyConfig, plan_l9, run_study
 
     good, bad = plan_l9(load_params('paper'), (1, 3))   # trial-1, trial-3

@@ -21,7 +21,8 @@ from graph_helpers import STATE_COLUMNS, StateRecorder, run_lockstep  # noqa: E4
 from pneu_control.qos import (SETPOINT_QOS, SETPOINT_TOPIC, VALVE_QOS,  # noqa: E402
                               axis_setpoint_topic, set_stamp, valve_topic)
 from pneu_interfaces.msg import Setpoint, ValveCommand  # noqa: E402
-from pneu_twin.launcher import Launcher, NodeSpec  # noqa: E402
+from pneu_twin.graph_wiring import NodeSpec  # noqa: E402
+from pneu_twin.launcher import Launcher  # noqa: E402
 from pneu_twin.model.closed_loop import StepScenario, simulate  # noqa: E402
 from pneu_twin.model.params import load_params  # noqa: E402
 

@@ -16,7 +16,9 @@ import pytest
 pytest.importorskip('rclpy')
 
 from helpers.processes import busy_loops  # noqa: E402
-from pneu_twin.launcher import Launcher, LatchedSetpoint, graph_for_params  # noqa: E402
+from pneu_twin.graph_wiring import graph_for_params  # noqa: E402
+from pneu_twin.launcher import Launcher  # noqa: E402
+from pneu_twin.setpoint_client import LatchedSetpoint  # noqa: E402
 from pneu_twin.model.params import load_params  # noqa: E402
 from pneu_twin.plant_node import DEFAULT_COMMAND_TIMEOUT_S  # noqa: E402
 

@@ -15,7 +15,8 @@ from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 
 from pneu_control.qos import SETPOINT_QOS, VALVE_QOS  # noqa: E402
 from pneu_interfaces.msg import CylinderState, Setpoint, ValveCommand  # noqa: E402
-from pneu_twin.launcher import Launcher, NodeSpec  # noqa: E402
+from pneu_twin.graph_wiring import NodeSpec  # noqa: E402
+from pneu_twin.launcher import Launcher  # noqa: E402
 
 from graph_helpers import StateRecorder  # noqa: E402
 

@@ -18,7 +18,8 @@ rclpy = pytest.importorskip('rclpy')
 from rclpy.qos import QoSProfile, qos_profile_sensor_data  # noqa: E402
 
 from pneu_interfaces.msg import Setpoint  # noqa: E402
-from pneu_twin.launcher import Launcher, graph_for_params  # noqa: E402
+from pneu_twin.graph_wiring import graph_for_params  # noqa: E402
+from pneu_twin.launcher import Launcher  # noqa: E402
 from pneu_twin.model.params import load_params  # noqa: E402
 
 from graph_helpers import StateRecorder  # noqa: E402

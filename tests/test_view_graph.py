@@ -19,7 +19,9 @@ from helpers.foxglove_client import FoxgloveClient, server_url  # noqa: E402
 from helpers.processes import Pneu  # noqa: E402
 from pneu_twin.bag.schemas import ament_prefixes  # noqa: E402
 from pneu_twin.bag.topics import TWIN_TOPICS  # noqa: E402
-from pneu_twin.launcher import Launcher, LatchedSetpoint, NodeSpec, graph_for_params  # noqa: E402
+from pneu_twin.graph_wiring import NodeSpec, graph_for_params  # noqa: E402
+from pneu_twin.launcher import Launcher  # noqa: E402
+from pneu_twin.setpoint_client import LatchedSetpoint  # noqa: E402
 from pneu_twin.model.params import load_params  # noqa: E402
 
 pytestmark = pytest.mark.ros

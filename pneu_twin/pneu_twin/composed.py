@@ -4,7 +4,7 @@ The way ROS 2 composition runs components: the same node classes the processes r
 (plant, two controllers, splitter, and the recorder when asked), each a separate
 ``rclpy`` Node with its own name, topics, QoS and parameters, all in one context
 (one DDS participant) and spun by one executor.  The parameters are the
-:class:`~pneu_twin.launcher.NodeSpec` ones, handed to each node as ``cli_args``
+:class:`~pneu_twin.graph_wiring.NodeSpec` ones, handed to each node as ``cli_args``
 (``--ros-args -r __node:=NAME -p k:=v``), so rcl parses them exactly as it parses a
 node process's command line.  The nodes are the same code, answering the same
 messages, so a lock-step run gives the multi-process graph's states to the bit
@@ -16,9 +16,10 @@ Stopping, the same contract as the processes (:mod:`pneu_control.runtime`):
 - SIGINT, SIGTERM and SIGHUP are requests (:class:`~pneu_control.runtime.StopSignals`)
   seen by the spin loop between callbacks; so are the plant's end (``duration_s``), a
   rival twin on the domain (any node's graph guard) and a failed bag write.
-- Then, in order: a plant that ended as asked flushes its last states; its summary
-  line is printed; every node but the recorder leaves the executor (the plant steps
-  no more, nothing else is published); the recorder takes what DDS had received
+- Then, in :func:`~pneu_twin.graph_wiring.stop_order` (the processes' order too): a
+  plant that ended as asked flushes its last states; its summary line is printed;
+  every node but the recorder leaves the executor (the plant steps no more, nothing
+  else is published); the recorder takes what DDS had received
   (:func:`pneu_twin.recorder_node.drain`; a second signal skips it), closes the bag
   and prints its counts; last the nodes are destroyed and the context shut down.
 - The stop watchdog is armed when that destruction begins, not at the signal: the
@@ -29,7 +30,7 @@ rclpy's EventsExecutor; its 7.1.6 wheels fail (``SystemError: null argument to
 internal routine``) on a subscription callback that takes the message info, which
 the recorder needs (publication sequence numbers count its losses), so the recorder
 then has a SingleThreadedExecutor of its own, run every 20 ms from a timer in the
-graph's thread (:class:`RecorderPump`).  ``'single'`` spins every
+graph's thread (:class:`~pneu_twin.composed_spin.RecorderPump`).  ``'single'`` spins every
 node on one SingleThreadedExecutor, which rebuilds its wait set of all the nodes'
 entities for every callback (slow).
 
@@ -37,29 +38,18 @@ There is no lifeline: killing this process kills every node with it.
 """
 from __future__ import annotations
 
-import importlib
 import signal
 import sys
-import time
 import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import IO
 
-from pneu_twin.launcher import NodeSpec
+from pneu_twin.composed_spin import DEFAULT_EXECUTOR, RecorderPump, When, make_executor
+from pneu_twin.graph_wiring import (CONTROLLER_MODULE, PLANT_MODULE, RECORDER_MODULE,
+                                    SPLITTER_MODULE, NodeSpec, stop_order)
 
-# module -> class of the node it runs (what ``python -m module`` would start)
-COMPONENTS = {
-    'pneu_twin.plant_node': 'PlantNode',
-    'pneu_control.controller_node': 'ControllerNode',
-    'pneu_control.splitter_node': 'SplitterNode',
-    'pneu_twin.recorder_node': 'Recorder',
-}
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-EXECUTORS = ('events', 'single')
-# Chosen by measurement (benchmarks/bench_graph.py, lock-step 5 s, same run):
-# see DEFAULT_EXECUTOR's note in the README's launch section.
-DEFAULT_EXECUTOR = 'events'
 
 
 @dataclass
@@ -84,96 +74,21 @@ class ComposedOutcome:
     recording: tuple[str, dict[str, int], str] | None = None
 
 
-class _When:
-    """``done()`` from a function, for :func:`~pneu_control.qos.spin_executor`.
-
-    :param every: look at ``test`` on every ``every``-th call only (and at least every
-        0.1 s: an idle loop asks once per ``spin_once`` timeout): the spin loop asks
-        after each callback, and the full test (stop, plant, guards, bag) cost 7 % of a
-        lock-step step's CPU when asked each time (cProfile); 16 callbacks are 4 steps.
-    """
-
-    def __init__(self, test: Callable[[], bool], every: int = 1) -> None:
-        self._test = test
-        self._every = every
-        self._calls = 0
-        self._last = time.monotonic()
-
-    def done(self) -> bool:
-        self._calls += 1
-        if self._calls % self._every and time.monotonic() - self._last < 0.1:
-            return False
-        self._last = time.monotonic()
-        return self._test()
-
-
 def component(module: str) -> type:
-    """The node class of a :class:`NodeSpec` module."""
-    try:
-        name = COMPONENTS[module]
-    except KeyError:
-        raise ValueError(f'{module}: not a twin node module (known: {", ".join(COMPONENTS)})') \
-            from None
-    return getattr(importlib.import_module(module), name)
-
-
-def make_executor(kind: str, context):
-    """One executor for every node: ``'events'`` (rclpy's EventsExecutor, C++) or
-    ``'single'`` (the SingleThreadedExecutor)."""
-    if kind == 'events':
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor(context=context)
-    if kind == 'single':
-        from rclpy.executors import SingleThreadedExecutor
-        return SingleThreadedExecutor(context=context)
-    raise ValueError(f'executor = {kind!r} must be one of {", ".join(EXECUTORS)}')
-
-
-# How often the recorder takes what has arrived, with the EventsExecutor [s, steady
-# clock]: each pump is one wait-set build of the recorder's own executor and then its
-# ready callbacks, each taking every sample waiting on its subscription (at 5,000
-# steps/s, 100 steps' worth); the reader histories hold 10 s (qos.STATE_QOS depth).
-PUMP_PERIOD_S = 0.02
-PUMP_MAX_CALLBACKS = 256     # per pump, so one pump cannot starve the graph
-
-
-class RecorderPump:
-    """The recorder, taken from the graph's thread (see the module docstring for why).
-
-    The recorder node has a SingleThreadedExecutor of its own that nothing spins
-    continuously; a steady timer of a helper node in the graph's executor runs that
-    executor's ready callbacks every :data:`PUMP_PERIOD_S`.  So only the bag
-    writer's thread competes with the graph for the interpreter lock.  (A thread
-    spinning the recorder was tried first: 197 steps/s against 550 without a recorder
-    at load 7; this pump 90 against 334 at load 12: no clear gain, bench_graph.py.)
-
-    :param recorder: the recorder node (of ``context``).
-    :param helper: a node in the graph's executor, for the timer.
-    """
-
-    def __init__(self, recorder, helper) -> None:
-        from rclpy.clock import Clock, ClockType
-        from rclpy.executors import SingleThreadedExecutor
-        self.executor = SingleThreadedExecutor(context=recorder.context)
-        self.executor.add_node(recorder)
-        self._timer = helper.create_timer(PUMP_PERIOD_S, self.pump,
-                                          clock=Clock(clock_type=ClockType.STEADY_TIME))
-
-    def pump(self) -> None:
-        """Run the recorder's ready callbacks (none waiting: one wait-set build)."""
-        from rclpy.executors import TimeoutException
-        for _ in range(PUMP_MAX_CALLBACKS):
-            try:
-                handler, _entity, _node = self.executor.wait_for_ready_callbacks(timeout_sec=0)
-            except TimeoutException:
-                return
-            handler()
-            if handler.exception() is not None:
-                raise handler.exception()
-
-    def stop(self) -> None:
-        """No more pumps (the owner drains the recorder); idempotent."""
-        self._timer.cancel()
+    """The node class of a :class:`NodeSpec` module (what ``python -m module`` starts),
+    imported now: a graph without a recorder does not import the bag writer."""
+    if module == PLANT_MODULE:
+        from pneu_twin.plant_node import PlantNode as node_class
+    elif module == CONTROLLER_MODULE:
+        from pneu_control.controller_node import ControllerNode as node_class
+    elif module == SPLITTER_MODULE:
+        from pneu_control.splitter_node import SplitterNode as node_class
+    elif module == RECORDER_MODULE:
+        from pneu_twin.recorder_node import Recorder as node_class
+    else:
+        raise ValueError(f'{module}: not a twin node module (known: {PLANT_MODULE}, '
+                         f'{CONTROLLER_MODULE}, {SPLITTER_MODULE}, {RECORDER_MODULE})')
+    return node_class
 
 
 def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
@@ -245,7 +160,7 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
                     or (recorder is not None and recorder.writer.error is not None))
 
         try:
-            spin_executor(spinner, context, _When(finished, every=16))
+            spin_executor(spinner, context, When(finished, every=16))
         except Exception as error:     # a callback raised: this graph's nodes are unsound
             outcome.errors.append(f'a node raised: {error!r}')
             traceback.print_exc()
@@ -265,10 +180,11 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
             plant.wrap_up(stopped=outcome.ended != 'done')
             outcome.plant_summary = plant.summary()
             say(f'[plant] {outcome.plant_summary}')
-        # the graph stops: only the recorder is spun from here on
-        for node in nodes.values():
-            if node is not recorder:
-                spinner.remove_node(node)
+        # the graph stops in the launcher's order: all but the recorder leave the
+        # executor, so only the recorder is spun from here on
+        for name in stop_order(list(nodes))[0]:
+            if nodes[name] is not recorder:
+                spinner.remove_node(nodes[name])
         if setpoint is not None:
             spinner.remove_node(setpoint.node)
         if recorder is not None:

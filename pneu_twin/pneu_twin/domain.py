@@ -17,10 +17,6 @@ from typing import IO
 # every stray ROS process uses, so it is never handed out.
 FIRST_DOMAIN_ID = 1
 LAST_DOMAIN_ID = 101
-# Set by a process that holds the claim on the ROS_DOMAIN_ID it gives a child `pneu
-# launch` (pneu doe): the launch then skips its 1 s probe for another twin, as it
-# does on a domain it claimed itself.
-CLAIMED_DOMAIN_ENV = 'PNEU_CLAIMED_DOMAIN_ID'
 
 
 @dataclass
@@ -66,3 +62,43 @@ def claim_domain(lock_dir: Path | None = None) -> DomainLease:
         return DomainLease(domain_id, handle)
     raise RuntimeError(
         f'ROS_DOMAIN_ID: all ids {FIRST_DOMAIN_ID}-{LAST_DOMAIN_ID} are held by other processes')
+
+
+@dataclass
+class DomainChoice:
+    """The ROS_DOMAIN_ID of a run (``pneu launch``).
+
+    :param domain_id: the id.
+    :param lease: the claim held for the run, or None when the user chose the id.
+    :param added_env: variables this run put into ``os.environ`` (taken out again).
+    """
+
+    domain_id: int
+    lease: DomainLease | None = None
+    added_env: tuple[str, ...] = ()
+
+    @property
+    def claimed(self) -> bool:
+        """Claimed for this run: no other twin can be on it, so no probe is needed."""
+        return self.lease is not None
+
+    def release(self) -> None:
+        """Give back the claim and the environment it added; idempotent."""
+        for key in self.added_env:
+            os.environ.pop(key, None)
+        if self.lease is not None:
+            self.lease.release()
+
+
+def claim_domain_if_unset(scenario: bool) -> DomainChoice:
+    """The ROS_DOMAIN_ID this run uses: a scenario (it ends by itself) claims a free one
+    unless the user set one, which is then used as it is.
+
+    :param scenario: the run is a scenario (lock-step, with a setpoint and a duration).
+    """
+    if scenario and 'ROS_DOMAIN_ID' not in os.environ:
+        lease = claim_domain()
+        added = {k: v for k, v in lease.env().items() if k not in os.environ}
+        os.environ.update(added)
+        return DomainChoice(lease.domain_id, lease, tuple(added))
+    return DomainChoice(int(os.environ.get('ROS_DOMAIN_ID', '0') or 0))

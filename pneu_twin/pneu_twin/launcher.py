@@ -1,15 +1,16 @@
-"""Start the twin's nodes as separate processes, show their logs, stop them cleanly.
+"""Process supervision: start node processes, watch them, stop them in order.
 
-What ``pneu launch`` (and the graph tests) use on machines without ``ros2 launch``.
-The process handling is ROS-free: each node is ``python -m pneu_twin.lifeline
-<package>.<module> --ros-args ...`` in its own session (so a Ctrl-C in the terminal
-reaches only the launcher, which then stops the children in order: SIGINT, wait,
-SIGTERM, SIGKILL).  :mod:`pneu_twin.lifeline` ends a node whose launcher died without
-stopping it (SIGKILL, SIGHUP): it watches a pipe whose write end only the launcher
-holds and, on Linux, sets the parent-death signal.
-Every output line of a child is shown prefixed with ``[name]`` and kept for
-inspection.  The setpoint client lives in :mod:`pneu_twin.setpoint_client`
-(re-exported here as :class:`LatchedSetpoint`).
+What ``pneu launch``, ``pneu doe`` and the graph tests use on machines without ``ros2
+launch``.  ROS-free: each process (a :class:`~pneu_twin.graph_wiring.NodeSpec`, whose
+wiring lives in :mod:`pneu_twin.graph_wiring`, or any :class:`ProcessSpec`) is
+``python -m pneu_twin.lifeline MODULE ARGS...`` in its own session, so a Ctrl-C in the
+terminal reaches only the launcher, which then stops the children group by group:
+SIGINT, wait, SIGTERM, then SIGUSR1 (print your stacks) and SIGKILL.
+:mod:`pneu_twin.lifeline` ends a node whose launcher died without stopping it
+(SIGKILL, SIGHUP): it watches a pipe whose write end only the launcher holds and, on
+Linux, sets the parent-death signal.  Every output line of a child is shown prefixed
+with ``[name]`` and kept for inspection.  The setpoint client is
+:mod:`pneu_twin.setpoint_client`.
 """
 from __future__ import annotations
 
@@ -19,108 +20,55 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
-from typing import IO
-
-from pneu_twin.setpoint_client import LatchedSetpoint  # noqa: F401  (re-export)
+from collections.abc import Collection, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import IO, Protocol
 
 GRACE_S = 5.0
 KILL_WAIT_S = 2.0
 STACK_DUMP_WAIT_S = 1.0   # for a stuck node's faulthandler output to reach its log
 
 
-@dataclass(frozen=True)
-class NodeSpec:
-    """One node process.
+class ProcessSpec(Protocol):
+    """What :class:`Launcher` starts: a named command line (a
+    :class:`~pneu_twin.graph_wiring.NodeSpec`, a :class:`ModuleProcess`)."""
 
-    :param name: log prefix and ROS node name.
-    :param module: the node module, run with ``python -m``.
-    :param parameters: ROS parameters (``-p name:=value``).
+    name: str
+
+    def argv(self, lifeline: bool = True) -> list[str]:
+        """The command line; with ``lifeline`` run under :mod:`pneu_twin.lifeline`."""
+        ...
+
+
+@dataclass(frozen=True)
+class ModuleProcess:
+    """A Python module run as a supervised process (``python -m MODULE ARGS...``).
+
+    :param name: log prefix and key in :attr:`Launcher.nodes`.
+    :param module: the module run with ``python -m``.
+    :param args: its arguments.
     """
 
     name: str
     module: str
-    parameters: Mapping[str, object] = field(default_factory=dict)
+    args: tuple[str, ...] = ()
 
     def argv(self, lifeline: bool = True) -> list[str]:
-        """The command line; with ``lifeline`` run under :mod:`pneu_twin.lifeline`."""
         wrapper = ['-m', 'pneu_twin.lifeline', self.module] if lifeline else ['-m', self.module]
-        return [sys.executable, '-u', *wrapper, *self.ros_args()]
-
-    def ros_args(self) -> list[str]:
-        """``--ros-args -r __node:=NAME -p k:=v ...``: the node's name and parameters, for
-        a process's command line or a composed node's ``cli_args`` (parsed alike by rcl)."""
-        args = ['--ros-args', '-r', f'__node:={self.name}']
-        for key, value in self.parameters.items():
-            args += ['-p', f'{key}:={ros_value(value)}']
-        return args
-
-
-def ros_value(value: object) -> str:
-    """A Python value as a ``-p name:=value`` literal (YAML, as rcl parses it)."""
-    if isinstance(value, bool):
-        return 'true' if value else 'false'
-    if isinstance(value, float):
-        text = repr(value)
-        return text if any(c in text for c in '.eEn') else text + '.0'
-    return str(value)
-
-
-def graph(preset: str, ratio_a: float, stroke_a_m: float, stroke_b_m: float, gain_v_per_m: float,
-          *, sim_time: bool, duration_s: float = 0.0, wait_for_setpoint: bool = False,
-          extra_state_subscribers: int = 0, record: str | None = None,
-          plant_parameters: Mapping[str, object] | None = None,
-          node_parameters: Mapping[str, Mapping[str, object]] | None = None) -> list[NodeSpec]:
-    """The node processes of the twin: plant, two controllers, splitter (and recorder).
-
-    :param sim_time: lock-step sim time (the plant owns ``/clock``) instead of real time.
-    :param wait_for_setpoint: controllers stay silent until they have a setpoint, so a
-        lock-step plant does not pass step 0 before the scenario's setpoint is in place.
-    :param extra_state_subscribers: state subscribers beyond the controllers that a
-        lock-step plant waits for before step 0 (a recorder, a test).
-    :param record: MCAP output of a recorder node, or None for no recorder.
-    :param node_parameters: more parameters per node name (``{'controller_a':
-        {'check_graph': False}}``), applied last.
-    """
-    plant = {'preset': preset, 'mode': 'lockstep' if sim_time else 'realtime',
-             'duration_s': float(duration_s),
-             'wait_for_subscribers': 1 + extra_state_subscribers + (1 if record else 0)}
-    plant.update(plant_parameters or {})
-    specs = [NodeSpec('plant', 'pneu_twin.plant_node', plant)]
-    for axis in ('a', 'b'):
-        specs.append(NodeSpec(f'controller_{axis}', 'pneu_control.controller_node',
-                              {'axis': axis, 'gain_v_per_m': float(gain_v_per_m),
-                               'wait_for_setpoint': bool(wait_for_setpoint)}))
-    specs.append(NodeSpec('splitter', 'pneu_control.splitter_node',
-                          {'ratio_a': float(ratio_a), 'stroke_a_m': float(stroke_a_m),
-                           'stroke_b_m': float(stroke_b_m)}))
-    if record:
-        specs.append(NodeSpec('recorder', 'pneu_twin.recorder_node',
-                              {'output': record, 'use_sim_time': bool(sim_time)}))
-    extra = node_parameters or {}
-    unknown = set(extra) - {spec.name for spec in specs}
-    if unknown:
-        raise ValueError(f'node_parameters: no node named {", ".join(sorted(unknown))}')
-    return [NodeSpec(s.name, s.module, {**s.parameters, **extra.get(s.name, {})}) for s in specs]
-
-
-def graph_for_params(params, preset: str, **kwargs) -> list[NodeSpec]:
-    """:func:`graph` with the split, strokes and gain of a loaded ``PlantParams``."""
-    return graph(preset, params.control.split_ratio_a, params.cylinder_a.stroke_m,
-                 params.cylinder_b.stroke_m, params.control.gain_v_per_m, **kwargs)
+        return [sys.executable, '-u', *wrapper, *self.args]
 
 
 class NodeProcess:
     """A running node: its process and the lines it printed."""
 
-    def __init__(self, spec: NodeSpec, out: IO[str] | None, env: Mapping[str, str] | None,
-                 lifeline_fd: int | None = None) -> None:
+    def __init__(self, spec: ProcessSpec, out: IO[str] | None, env: Mapping[str, str] | None,
+                 lifeline_fd: int | None = None, prefix: bool = True) -> None:
         self.spec = spec
         self.name = spec.name
         self.lines: list[str] = []
         self.stop_requested = False
         self._out = out
+        self._prefix = f'[{self.name}] ' if prefix else ''
         self._cond = threading.Condition()
         child_env = dict(env if env is not None else os.environ, RCUTILS_COLORIZED_OUTPUT='0')
         if lifeline_fd is not None:
@@ -141,7 +89,7 @@ class NodeProcess:
                 self._cond.notify_all()
             if self._out is not None:
                 try:
-                    print(f'[{self.name}] {line}', file=self._out, flush=True)
+                    print(f'{self._prefix}{line}', file=self._out, flush=True)
                 except ValueError:   # output closed at interpreter exit
                     pass
         with self._cond:
@@ -193,18 +141,22 @@ def lifeline_env(read_fd: int) -> dict[str, str]:
 
 
 class Launcher:
-    """Starts :class:`NodeSpec` processes and stops them in order.
+    """Starts :class:`ProcessSpec` processes and stops them in order.
 
     The nodes also end when this process ends without stopping them (see
     :mod:`pneu_twin.lifeline`): they watch a pipe only this process writes.
 
-    :param out: where prefixed log lines go (None: kept only, e.g. in tests).
+    :param out: where log lines go (None: kept only, e.g. in tests).
     :param env: environment of the children (default: this process's).
+    :param prefix: prefix each line shown with ``[name]`` (off for a child that
+        prefixes its own lines, such as a whole graph in one process).
     """
 
-    def __init__(self, out: IO[str] | None = sys.stdout, env: Mapping[str, str] | None = None) -> None:
+    def __init__(self, out: IO[str] | None = sys.stdout, env: Mapping[str, str] | None = None,
+                 prefix: bool = True) -> None:
         self.out = out
         self.env = env
+        self.prefix = prefix
         self.nodes: dict[str, NodeProcess] = {}
         self._lifeline: tuple[int, int] | None = None   # (read, write) ends of the pipe
 
@@ -214,11 +166,13 @@ class Launcher:
     def __exit__(self, *exc) -> None:
         self.stop()
 
-    def start(self, specs: Iterable[NodeSpec]) -> None:
+    def start(self, specs: Iterable[ProcessSpec]) -> None:
+        """Start ``specs``, each in a session of its own, under the lifeline."""
         if self._lifeline is None:
             self._lifeline = os.pipe()     # both ends close-on-exec; the read end is passed
         for spec in specs:
-            self.nodes[spec.name] = NodeProcess(spec, self.out, self.env, self._lifeline[0])
+            self.nodes[spec.name] = NodeProcess(spec, self.out, self.env, self._lifeline[0],
+                                                self.prefix)
 
     def __getitem__(self, name: str) -> NodeProcess:
         return self.nodes[name]
@@ -242,12 +196,32 @@ class Launcher:
                 return 'timeout'
             time.sleep(0.05)
 
-    def stop(self, grace_s: float = GRACE_S) -> dict[str, int]:
-        """SIGINT every running node, wait, then SIGTERM and SIGKILL the stragglers.
+    def stop(self, grace_s: float = GRACE_S,
+             order: Sequence[Collection[str]] | None = None) -> dict[str, int]:
+        """Stop every running node, group by group in ``order``: SIGINT, wait ``grace_s``,
+        SIGTERM, wait, then SIGUSR1 (stacks to the log) and SIGKILL for the stragglers.
 
+        :param grace_s: how long a group has to stop after SIGINT [s].
+        :param order: groups of node names, stopped one after the other (a group's
+            next starts when the one before has ended); nodes in no group stop
+            with the first.  None: all at once.
         :returns: exit status per node.
         """
-        running = [n for n in self.nodes.values() if n.returncode is None]
+        groups = [list(group) for group in (order or [])] or [[]]
+        named = {name for group in groups for name in group}
+        groups[0] = groups[0] + [name for name in self.nodes if name not in named]
+        for group in groups:
+            self._stop_group([self.nodes[name] for name in group if name in self.nodes], grace_s)
+        for node in self.nodes.values():
+            node.join_output()
+        if self._lifeline is not None:
+            for fd in self._lifeline:
+                os.close(fd)
+            self._lifeline = None
+        return {n.name: n.returncode for n in self.nodes.values()}
+
+    def _stop_group(self, nodes: list[NodeProcess], grace_s: float) -> None:
+        running = [n for n in nodes if n.returncode is None]
         for node in running:
             node.stop_requested = True
             node.signal(signal.SIGINT)
@@ -267,13 +241,6 @@ class Launcher:
                 node.proc.wait(KILL_WAIT_S)
             except subprocess.TimeoutExpired:
                 pass
-        for node in self.nodes.values():
-            node.join_output()
-        if self._lifeline is not None:
-            for fd in self._lifeline:
-                os.close(fd)
-            self._lifeline = None
-        return {n.name: n.returncode for n in self.nodes.values()}
 
     def _dump_stacks(self, nodes: list[NodeProcess]) -> None:
         """Have stuck nodes print their threads' stacks (into their logs) before SIGKILL."""

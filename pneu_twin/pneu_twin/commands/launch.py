@@ -27,11 +27,12 @@ from __future__ import annotations
 
 import argparse
 import math
-import signal
-import sys
-from dataclasses import dataclass
 
 from pneu_twin.commands.usage import UsageError
+from pneu_twin.composed_spin import EXECUTORS
+from pneu_twin.graph_wiring import VIEW_MODULE, NodeSpec
+
+VIEW_PORT = 8765
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -62,14 +63,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--executor', default=None, help=argparse.SUPPRESS)
 
 
-VIEW_PORT = 8765
-
-
 def view_spec(args: argparse.Namespace) -> NodeSpec:
     """The view node of ``--view`` (the port checked free first, so a taken one costs no run)."""
     import socket
 
-    from pneu_twin.launcher import NodeSpec
     if not 0 <= args.view <= 65535:
         raise UsageError(f'--view {args.view} is outside the allowed range [0, 65535]')
     try:
@@ -78,96 +75,17 @@ def view_spec(args: argparse.Namespace) -> NodeSpec:
     except OSError as error:
         raise UsageError(f'--view {args.view}: cannot serve on {args.view_host}:{args.view} '
                          f'({error.strerror or error})') from None
-    return NodeSpec('view', 'pneu_twin.view_node',
+    return NodeSpec('view', VIEW_MODULE,
                     {'host': args.view_host, 'port': args.view, 'preset': args.params,
                      'use_sim_time': bool(args.sim_time)})
 
 
-EXIT_SIGNALS = {signal.SIGTERM: 130, signal.SIGHUP: 129}
-
-
-class Stop(KeyboardInterrupt):
-    """A stop signal (SIGTERM, SIGHUP) handled like Ctrl-C; carries the exit status."""
-
-    def __init__(self, status: int) -> None:
-        super().__init__()
-        self.status = status
-
-
-def _raise_stop(signum, _frame) -> None:
-    raise Stop(EXIT_SIGNALS[signal.Signals(signum)])
-
-
-@dataclass
-class DomainChoice:
-    """The ROS_DOMAIN_ID of a run.
-
-    :param lease: the claim held for the run, or None when the user chose the id.
-    :param added_env: variables this run put into ``os.environ`` (taken out again).
-    """
-
-    domain_id: int
-    lease: object | None = None
-    added_env: tuple[str, ...] = ()
-    claimed_by_parent: bool = False
-
-    @property
-    def claimed(self) -> bool:
-        """Claimed for this run (here or by the process that started it): no probe needed."""
-        return self.lease is not None or self.claimed_by_parent
-
-    def release(self) -> None:
-        import os
-        for key in self.added_env:
-            os.environ.pop(key, None)
-        if self.lease is not None:
-            self.lease.release()
-
-
-def claim_domain_if_unset(scenario: bool) -> DomainChoice:
-    """The ROS_DOMAIN_ID this run uses; a scenario claims a free one unless the user set one."""
-    import os
-    if scenario and 'ROS_DOMAIN_ID' not in os.environ:
-        from pneu_twin.domain import claim_domain
-        lease = claim_domain()
-        added = {k: v for k, v in lease.env().items() if k not in os.environ}
-        os.environ.update(added)
-        return DomainChoice(lease.domain_id, lease, tuple(added))
-    from pneu_twin.domain import CLAIMED_DOMAIN_ENV
-    domain_id = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
-    # a parent that claimed the domain for this run (pneu doe) says so
-    return DomainChoice(domain_id, claimed_by_parent=os.environ.get(CLAIMED_DOMAIN_ENV)
-                        == str(domain_id))
-
-
-
-def conflict_report(launcher, domain_id: int) -> str | None:
-    """One line when a node stopped because another twin shares the domain."""
-    from pneu_control.graph_guard import CONFLICT_EXIT
-    who = [n.name for n in launcher.nodes.values() if n.returncode == CONFLICT_EXIT]
-    return conflict_line(domain_id, who) if who else None
-
-
-def conflict_line(domain_id: int, who) -> str:
-    """The one line of a run void because another twin shares the domain.
-
-    :param who: names of the nodes that found the rival.
-    """
-    return (f'[launch] error: another twin graph shares ROS_DOMAIN_ID {domain_id} '
-            f'(seen by {", ".join(who)}); its data and ours are mixed, this run is void: '
-            'stop the other one or set a free ROS_DOMAIN_ID')
-
-
-# A lock-step setpoint applies from state 0; it is stamped 1 ns, the first instant on
-# the run's clock, because a zero stamp means "unstamped" in ROS (see bag.reader).
-FIRST_INSTANT_NS = 1
-
-
 def run(args: argparse.Namespace) -> int:
-    from pneu_twin.launcher import Launcher, LatchedSetpoint, graph_for_params
-    from pneu_twin.model.params import ParameterError, load_params
     from pneu_twin.commands.setpoint import check_setpoint
-    from pneu_control.runtime import STOP_HUNG_EXIT
+    from pneu_twin.domain import claim_domain_if_unset
+    from pneu_twin.graph_run import FIRST_INSTANT_NS, run_graph
+    from pneu_twin.graph_wiring import graph_for_params
+    from pneu_twin.model.params import ParameterError, load_params
 
     try:
         params = load_params(args.params)
@@ -185,121 +103,40 @@ def run(args: argparse.Namespace) -> int:
                            min_free_bytes=MIN_FREE_BYTES_FOR_A_BAG)
         except OutputPathError as error:
             raise UsageError(str(error)) from None
-    # callers that build their own Namespace (pneu demo) have no view
+    # callers that build their own Namespace (pneu demo) have no view and run processes
     view = view_spec(args) if getattr(args, 'view', None) is not None else None
-    if view is not None and getattr(args, 'composed', False):
+    composed = bool(getattr(args, 'composed', False))
+    if view is not None and composed:
         # the view's server threads beside one executor are untested: not offered yet
         raise UsageError('--view runs with one process per node only: drop --composed')
-    scenario = bool(args.sim_time and args.setpoint is not None and args.duration is not None)
-    domain = claim_domain_if_unset(scenario)
-    domain_id = domain.domain_id
-    if not domain.claimed:
-        from pneu_control.graph_guard import probe_domain
-        present = probe_domain()
-        if present:
-            topic, node = present[0]
-            print(f'[launch] error: ROS_DOMAIN_ID {domain_id} already has a twin graph '
-                  f'(node {node} publishes {topic}); stop it or set a free ROS_DOMAIN_ID',
-                  flush=True)
-            return 1
-    print(f'[launch] ROS_DOMAIN_ID {domain_id}' + (' (claimed: free)' if domain.claimed else ''),
-          flush=True)
-    specs = graph_for_params(params, args.params, sim_time=args.sim_time,
-                             duration_s=args.duration or 0.0,
-                             wait_for_setpoint=args.sim_time and args.setpoint is not None,
-                             record=args.record, plant_parameters={'period_s': args.period},
-                             # the view's state taps count as subscribers: wait for them too,
-                             # so they never stand in for a recorder that is still starting
-                             extra_state_subscribers=0 if view is None else 1)
-    if view is not None:
-        specs.append(view)
-    if getattr(args, 'composed', False):    # callers with their own Namespace (pneu demo): processes
-        try:
-            return run_composed_graph(args, specs, domain)
-        finally:
-            domain.release()
-    launcher = Launcher(out=sys.stdout)
-    setpoint = None
-    previous = {s: signal.signal(s, _raise_stop) for s in EXIT_SIGNALS}
-    status = 0
-    try:
-        launcher.start(specs)
-        if args.setpoint is not None:
-            setpoint = LatchedSetpoint(args.setpoint, node_name='pneu_launch_setpoint',
-                                       stamp_ns=FIRST_INSTANT_NS if args.sim_time else None)
-            print(f'[launch] setpoint {args.setpoint:g} m published (latched)', flush=True)
-        outcome = launcher.wait(until='plant')
-        conflict = conflict_report(launcher, domain_id)
-        if conflict:
-            print(conflict, flush=True)
-            status = 1
-        elif outcome == 'died':
-            for node in launcher.died():
-                print(f'[launch] {node.name} died (exit status {node.returncode})', flush=True)
-            status = 1
-        elif launcher['plant'].returncode not in (0, STOP_HUNG_EXIT):
-            print(f"[launch] plant exited with status {launcher['plant'].returncode}", flush=True)
-            status = 1
-        else:
-            print('[launch] scenario done; stopping the other nodes', flush=True)
-    except KeyboardInterrupt as stop:
-        print('[launch] interrupted; stopping the nodes', flush=True)
-        status = stop.status if isinstance(stop, Stop) else 130
-    finally:
-        # a second signal during the orderly stop must not cut it short
-        for signum in EXIT_SIGNALS:
-            signal.signal(signum, signal.SIG_IGN)
-        codes = launcher.stop()
-        if setpoint is not None:
-            setpoint.close()
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
-        domain.release()
-    if status == 0:
-        conflict = conflict_report(launcher, domain_id)   # found while stopping
-        if conflict:
-            print(conflict, flush=True)
-            return 1
-    for name, rc in codes.items():
-        if rc == STOP_HUNG_EXIT:
-            # its work was done when it was asked to stop; only its ROS clean-up hung
-            print(f'[launch] warning: {name} hung in its ROS clean-up after the stop and ended '
-                  'without it (its stacks are in the log above)', flush=True)
-    bad = {name: rc for name, rc in codes.items()
-           if rc not in (0, None, STOP_HUNG_EXIT) and status < 128}
-    if bad and status == 0:
-        print(f'[launch] nodes exited with errors: {bad}', flush=True)
-        status = 1
-    return status
-
-
-def run_composed_graph(args: argparse.Namespace, specs, domain: DomainChoice) -> int:
-    """``--composed``: the same nodes in this process (:mod:`pneu_twin.composed`); the
-    same lines and exit statuses as the processes' launcher."""
-    import os
-    from pneu_twin.composed import DEFAULT_EXECUTOR, EXECUTORS, run_composed
-
     executor = getattr(args, 'executor', None)
     if executor not in (None, *EXECUTORS):
         raise UsageError(f'--executor {executor!r} must be one of {", ".join(EXECUTORS)}')
-
-    # node logs on stdout, like the launcher's merged child output (read at rclpy.init)
-    os.environ.setdefault('RCUTILS_LOGGING_USE_STDOUT', '1')
-    os.environ.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
-    started = (lambda: print(f'[launch] setpoint {args.setpoint:g} m published (latched)',
-                             flush=True)) if args.setpoint is not None else None
-    outcome = run_composed(specs, setpoint_m=args.setpoint,
-                           setpoint_stamp_ns=FIRST_INSTANT_NS if args.sim_time else None,
-                           executor=executor or DEFAULT_EXECUTOR, on_started=started)
-    for line in outcome.errors:
-        print(f'[launch] {line}', flush=True)
-    if outcome.ended == 'conflict':
-        print(conflict_line(domain.domain_id, outcome.conflicts), flush=True)
-        return 1
-    if outcome.ended == 'stopped':
-        print('[launch] interrupted; stopping the nodes', flush=True)
-        return 129 if outcome.signum == signal.SIGHUP else 130
-    if outcome.ended == 'done':
-        print('[launch] scenario done; stopping the other nodes', flush=True)
-        return 0
-    return 1
+    scenario = bool(args.sim_time and args.setpoint is not None and args.duration is not None)
+    domain = claim_domain_if_unset(scenario)
+    try:
+        if not domain.claimed:
+            from pneu_control.graph_guard import probe_domain
+            present = probe_domain()
+            if present:
+                topic, node = present[0]
+                print(f'[launch] error: ROS_DOMAIN_ID {domain.domain_id} already has a twin '
+                      f'graph (node {node} publishes {topic}); stop it or set a free '
+                      'ROS_DOMAIN_ID', flush=True)
+                return 1
+        print(f'[launch] ROS_DOMAIN_ID {domain.domain_id}'
+              + (' (claimed: free)' if domain.claimed else ''), flush=True)
+        specs = graph_for_params(params, args.params, sim_time=args.sim_time,
+                                 duration_s=args.duration or 0.0,
+                                 wait_for_setpoint=args.sim_time and args.setpoint is not None,
+                                 record=args.record, plant_parameters={'period_s': args.period},
+                                 # the view's state taps count as subscribers: wait for them
+                                 # too, so they never stand in for a recorder still starting
+                                 extra_state_subscribers=0 if view is None else 1)
+        if view is not None:
+            specs.append(view)
+        return run_graph(specs, domain_id=domain.domain_id, setpoint_m=args.setpoint,
+                         setpoint_stamp_ns=FIRST_INSTANT_NS if args.sim_time else None,
+                         composed=composed, executor=executor)
+    finally:
+        domain.release()

@@ -45,7 +45,8 @@ class GraphExecutor:
     def run(self, tasks: Iterable[Task],
             function: Callable[[Task], Any] = run_task) -> Iterator[tuple[Task, list[RunOutcome]]]:
         from ..model.closed_loop import StepScenario as Scenario
-        from ..study.doe_runner import TrialPlan, run_trials
+        from ..study.doe_runner import run_trials
+        from ..study.doe_trials import TrialPlan
 
         if function is not run_task:
             raise EngineError('the graph executor runs closed-loop runs only, not study jobs')

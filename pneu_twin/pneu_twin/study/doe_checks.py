@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .doe_runner import TrialResult
+from .doe_trials import TrialResult
 
 if TYPE_CHECKING:   # annotations only: importing the model costs numba's start-up
     from ..engine.executors import Executor

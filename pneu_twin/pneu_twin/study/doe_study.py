@@ -17,7 +17,8 @@ from typing import Any
 from .doe_checks import (Confirmation, FactorialCheck, OfflineComparison, compare_with_offline,
                          factorial_check, to_plain)
 from ..model.closed_loop import StepScenario as Scenario
-from .doe_runner import Progress, TrialPlan, TrialResult, run_trial, run_trials
+from .doe_runner import run_trial, run_trials
+from .doe_trials import Progress, TrialPlan, TrialResult
 
 FACTOR_NAMES = ('P1', 'P2', 'P3', 'P4')
 
