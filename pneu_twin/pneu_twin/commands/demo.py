@@ -35,6 +35,8 @@ def _isolate() -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from pneu_control.contract import CONTROL_PERIOD_S
+
     from . import analyse, launch
     from ..analysis import analyse_run
     from ..bag import read_run
@@ -50,7 +52,8 @@ def run(args: argparse.Namespace) -> int:
     print(f'pneu demo: ROS graph in lock-step sim time, 0 -> {SETPOINT_M * 1e3:.0f} mm, '
           f'paper preset, {DURATION_S:g} s, recorded to {bag}', flush=True)
     status = launch.run(argparse.Namespace(sim_time=True, params='paper', setpoint=SETPOINT_M,
-                                           duration=DURATION_S, record=str(bag), period=1e-3))
+                                           duration=DURATION_S, record=str(bag),
+                                           period=CONTROL_PERIOD_S))
     if status != 0:
         print(f'pneu demo: the graph run failed (status {status})')
         return status

@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import math
 
+from pneu_control.contract import CONTROL_PERIOD_S
 from pneu_twin.commands.usage import UsageError
 from pneu_twin.composed_spin import EXECUTORS
 from pneu_twin.graph_wiring import VIEW_MODULE, NodeSpec
@@ -48,8 +49,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='stop after S seconds of plant time (default: until Ctrl-C)')
     parser.add_argument('--record', metavar='BAG',
                         help='also run the recorder node, writing this MCAP file')
-    parser.add_argument('--period', type=float, default=1e-3, metavar='S',
-                        help='control period [s] (default 0.001)')
+    parser.add_argument('--period', type=float, default=CONTROL_PERIOD_S, metavar='S',
+                        help=f'control period [s] (default {CONTROL_PERIOD_S:g})')
     parser.add_argument('--view', type=int, nargs='?', const=VIEW_PORT, metavar='PORT',
                         help='also run the live view: a Foxglove WebSocket server on PORT '
                              f'(default {VIEW_PORT}; open ws://localhost:PORT in Foxglove)')
