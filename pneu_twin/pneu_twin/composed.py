@@ -43,7 +43,7 @@ import sys
 import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import IO
+from typing import IO, Any
 
 from pneu_twin.composed_spin import DEFAULT_EXECUTOR, RecorderPump, When, make_executor
 from pneu_twin.graph_wiring import (CONTROLLER_MODULE, PLANT_MODULE, RECORDER_MODULE,
@@ -121,7 +121,7 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
                        watchdog_on_signal=False)
     context = Context()
     rclpy.init(context=context, args=[], signal_handler_options=SignalHandlerOptions.NO)
-    nodes: dict[str, object] = {}
+    nodes: dict[str, Any] = {}     # the node classes' own attributes are used below
     setpoint = None
     spinner = None
     recording = None

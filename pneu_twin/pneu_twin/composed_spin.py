@@ -8,6 +8,12 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from rclpy.context import Context
+    from rclpy.executors import Executor
+    from rclpy.node import Node
 
 EXECUTORS = ('events', 'single')
 # Chosen by measurement (benchmarks/bench_graph.py, lock-step 5 s, same run):
@@ -38,9 +44,12 @@ class When:
         return self._test()
 
 
-def make_executor(kind: str, context):
+def make_executor(kind: str, context: Context) -> Executor:
     """One executor for every node: ``'events'`` (rclpy's EventsExecutor, C++) or
-    ``'single'`` (the SingleThreadedExecutor)."""
+    ``'single'`` (the SingleThreadedExecutor).
+
+    :raises ValueError: another ``kind``.
+    """
     if kind == 'events':
         from rclpy.experimental import EventsExecutor
         return EventsExecutor(context=context)
@@ -72,7 +81,7 @@ class RecorderPump:
     :param helper: a node in the graph's executor, for the timer.
     """
 
-    def __init__(self, recorder, helper) -> None:
+    def __init__(self, recorder: Node, helper: Node) -> None:
         from rclpy.clock import Clock, ClockType
         from rclpy.executors import SingleThreadedExecutor
         self.executor = SingleThreadedExecutor(context=recorder.context)
