@@ -19,7 +19,7 @@ import yaml
 
 from pneu_twin.calibration import apply_values, resolve_free
 from pneu_twin.calibration.residuals import item_params
-from pneu_twin.calibration.reference import table_reference
+from pneu_twin.calibration.reference_data import table_reference
 from pneu_twin.cli import main as pneu_main
 from pneu_twin.model.params import load_params
 from pneu_twin.study.sizes import paper_trials, sized_params

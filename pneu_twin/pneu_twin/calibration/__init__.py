@@ -11,9 +11,9 @@ from .fit import FitOptions, calibrate
 from .free import (CalibrationError, FreeParameter, allowed_names, apply_values, parse_bounds,
                    resolve_free)
 from .preset import preset_yaml, write_preset
-from .reference import (Reference, ReferenceItem, SettlingTimeObservation, TrajectoryObservation,
-                        bag_reference, run_reference_item, runs_reference, table_reference,
-                        table_reference_from_csv)
+from .reference_data import (Reference, ReferenceItem, SettlingTimeObservation,
+                             TrajectoryObservation, bag_reference, run_reference_item,
+                             runs_reference, table_reference, table_reference_from_csv)
 from .results import CalibrationResult, ItemResidual, ParameterEstimate, Profile, StartResult
 
 __all__ = ['CalibrationError', 'CalibrationResult', 'FitOptions', 'FreeParameter',

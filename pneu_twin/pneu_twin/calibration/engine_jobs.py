@@ -27,7 +27,7 @@ from ..engine.jobs import make_jobs, run_jobs
 from ..engine.tasks import DEFAULT_BATCH_SIZE
 from ..model.params import PlantParams
 from .free import FreeParameter
-from .reference import Reference
+from .reference_data import Reference
 from .residuals import Evaluator
 
 

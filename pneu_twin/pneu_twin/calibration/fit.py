@@ -43,7 +43,7 @@ from scipy.stats import qmc
 from ..model.params import PlantParams
 from .engine_jobs import EngineEvaluator
 from .free import FreeParameter, apply_values
-from .reference import Reference
+from .reference_data import Reference
 from .residuals import Evaluator, residuals_of, simulate_points
 from .results import CalibrationResult, ItemResidual, ParameterEstimate, Profile, StartResult
 

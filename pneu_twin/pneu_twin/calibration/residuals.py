@@ -18,7 +18,7 @@ from ..model.closed_loop import SimulationResult, StepScenario, simulate_batch
 from ..model.params import PlantParams
 from ..study.sizes import sized_params
 from .free import FreeParameter, apply_values
-from .reference import Reference, ReferenceItem
+from .reference_data import Reference, ReferenceItem
 
 
 def item_params(base: PlantParams, item: ReferenceItem) -> PlantParams:

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from ..calibration import (FitOptions, calibrate, resolve_free, table_reference)
-from ..calibration.reference import Reference
+from ..calibration.reference_data import Reference
 from ..calibration.residuals import simulate_points
 from ..model.params import ParameterError, PlantParams, load_params
 from .sizes import FACTORS, paper_trials
