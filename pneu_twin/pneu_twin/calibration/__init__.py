@@ -1,7 +1,7 @@
 """Calibration of the twin's uncertain parameters to reference data, ROS-free.
 
 - :mod:`.free`: free parameters by dotted name, physical bounds, unit coordinates;
-- :mod:`.reference`: references (tables of settling times, step responses from bags
+- :mod:`.reference_data`: references (tables of settling times, step responses from bags
   or runs) as items with observations;
 - :mod:`.residuals`: the one residual path, batch-simulated;
 - :mod:`.fit`: global stage + bounded least squares, uncertainty, profiles;
