@@ -75,8 +75,10 @@ class ComposedOutcome:
 
 
 def component(module: str) -> type:
-    """The node class of a :class:`NodeSpec` module (what ``python -m module`` starts),
-    imported now: a graph without a recorder does not import the bag writer."""
+    """The node class of a :class:`NodeSpec` module (what ``python -m module`` starts).
+
+    :raises ValueError: a module that is not one of the twin's composable nodes.
+    """
     if module == PLANT_MODULE:
         from pneu_twin.plant_node import PlantNode as node_class
     elif module == CONTROLLER_MODULE:
