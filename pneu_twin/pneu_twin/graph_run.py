@@ -185,8 +185,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     :func:`host_process` description, on this process's ROS_DOMAIN_ID."""
     (text,) = sys.argv[1:] if argv is None else argv
     graph = json.loads(text)
+    domain_id = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+    say(f'[launch] ROS_DOMAIN_ID {domain_id}')   # the log says where the graph ran
     return run_graph([NodeSpec.from_dict(spec) for spec in graph['specs']],
-                     domain_id=int(os.environ.get('ROS_DOMAIN_ID', '0') or 0),
+                     domain_id=domain_id,
                      setpoint_m=graph['setpoint_m'],
                      setpoint_stamp_ns=graph['setpoint_stamp_ns'], composed=graph['composed'])
 
