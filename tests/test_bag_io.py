@@ -487,7 +487,7 @@ def test_writer_refuses_to_overwrite_and_unknown_types(tmp_path):
 
 
 def test_cores_are_ros_free_and_do_not_load_matplotlib():
-    code = ('import sys; import pneu_twin.analysis, pneu_twin.bag, pneu_twin.plots, '
+    code = ('import sys; import pneu_twin.analysis, pneu_twin.bag, pneu_twin.run_plot, '
             'pneu_twin.bag.synthetic; '
             'bad = [m for m in ("rclpy", "matplotlib", "rosbags", "mcap_ros2") '
             'if m in sys.modules]; print(bad); sys.exit(1 if bad else 0)')

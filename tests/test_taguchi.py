@@ -304,7 +304,7 @@ def test_markdown_report_carries_the_numbers(paper_analysis):
 def test_main_effects_plot_is_a_png(paper_analysis, tmp_path):
     from matplotlib.image import imread
 
-    from pneu_twin.study.plots import plot_main_effects
+    from pneu_twin.study.main_effects_plot import plot_main_effects
 
     path = plot_main_effects(paper_analysis, tmp_path / 'effects.png', dpi=50)
     assert path.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'

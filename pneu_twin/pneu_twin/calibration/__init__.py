@@ -5,7 +5,7 @@
   or runs) as items with observations;
 - :mod:`.residuals`: the one residual path, batch-simulated;
 - :mod:`.fit`: global stage + bounded least squares, uncertainty, profiles;
-- :mod:`.results`: frozen results with JSON; :mod:`.preset`: the fitted YAML.
+- :mod:`.fit_result`: frozen results with JSON; :mod:`.preset`: the fitted YAML.
 """
 from .fit import FitOptions, calibrate
 from .free import (CalibrationError, FreeParameter, allowed_names, apply_values, parse_bounds,
@@ -14,7 +14,7 @@ from .preset import preset_yaml, write_preset
 from .reference import (Reference, ReferenceItem, SettlingTimeObservation, TrajectoryObservation,
                         bag_reference, run_reference_item, runs_reference, table_reference,
                         table_reference_from_csv)
-from .results import CalibrationResult, ItemResidual, ParameterEstimate, Profile, StartResult
+from .fit_result import CalibrationResult, ItemResidual, ParameterEstimate, Profile, StartResult
 
 __all__ = ['CalibrationError', 'CalibrationResult', 'FitOptions', 'FreeParameter',
            'ItemResidual', 'ParameterEstimate', 'Profile', 'Reference', 'ReferenceItem',

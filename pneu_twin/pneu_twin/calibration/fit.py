@@ -45,7 +45,7 @@ from .engine_jobs import EngineEvaluator
 from .free import FreeParameter, apply_values
 from .reference import Reference
 from .residuals import Evaluator, residuals_of, simulate_points
-from .results import CalibrationResult, ItemResidual, ParameterEstimate, Profile, StartResult
+from .fit_result import CalibrationResult, ItemResidual, ParameterEstimate, Profile, StartResult
 
 # J^T J with a larger condition number (unit coordinates) is treated as singular.
 SINGULAR_CONDITION = 1e10

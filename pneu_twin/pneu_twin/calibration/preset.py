@@ -5,7 +5,7 @@ from pathlib import Path
 
 import yaml
 
-from .results import CalibrationResult
+from .fit_result import CalibrationResult
 
 
 def preset_yaml(result: CalibrationResult) -> str:

@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
         print(f'pneu analyse: warning: {args.bag} is truncated; analysed what was readable',
               file=sys.stderr)
     if recorded is not None:
-        from pneu_twin.plots import plot_run   # matplotlib only when plotting
+        from pneu_twin.run_plot import plot_run   # matplotlib only when plotting
         try:
             written = plot_run(recorded, analysis, args.plot)
         except OSError as error:

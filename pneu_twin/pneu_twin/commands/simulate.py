@@ -56,7 +56,7 @@ def report(result: SimulationResult, band: float, as_json: bool, plot: str | Non
               '(including loading the compiled model)')
         print(format_table(analysis))
     if plot:
-        from ..plots import plot_run
+        from ..run_plot import plot_run
         plot_run(run, analysis, plot)
         if not as_json:
             print(f'plot: {plot}')

@@ -67,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
         print(f'pneu taguchi: note: ignored column(s) {", ".join(table.ignored_columns)}',
               file=sys.stderr)
 
-    from pneu_twin.study.report import format_markdown_report
+    from pneu_twin.study.taguchi_report import format_markdown_report
     from pneu_twin.study.taguchi import analyse_taguchi
 
     # The reader has already refused everything analyse_taguchi would (levels,
@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     if args.report is not None:
         _write(args.report, 'report', lambda path: path.write_text(report, encoding='utf-8'))
     if args.plot is not None:
-        from pneu_twin.study.plots import plot_main_effects
+        from pneu_twin.study.main_effects_plot import plot_main_effects
         _write(args.plot, 'plot', lambda path: plot_main_effects(analysis, path))
     print(analysis.to_json() if args.json else report, end='\n' if args.json else '')
     return 0

@@ -1,8 +1,8 @@
 """The Taguchi L9 study of the cylinder sizes, ROS-free.
 
 The design (:mod:`.l9`), the analysis (:mod:`.taguchi`, :mod:`.anova`), its results
-(:mod:`.results`), the Markdown report (:mod:`.report`), the CSV table reader
-(:mod:`.table_csv`) and the main-effects plot (:mod:`.plots`).  Nothing here imports
+(:mod:`.taguchi_results`), the Markdown report (:mod:`.taguchi_report`), the CSV table reader
+(:mod:`.table_csv`) and the main-effects plot (:mod:`.main_effects_plot`).  Nothing here imports
 ROS: ``pneu doe`` runs the trials through the graph and hands the levels and the
 measured responses to :func:`analyse_taguchi`; ``pneu taguchi`` does the same from a
 CSV table.
@@ -18,12 +18,13 @@ from typing import Any
 _SUBMODULE_OF: dict[str, str] = {
     'L9_LEVEL_COUNT': 'l9', 'L9_PYDOE3_NAME': 'l9', 'NotOrthogonalError': 'l9',
     'find_orthogonality_violation': 'l9', 'is_orthogonal': 'l9', 'l9_design': 'l9',
-    'AnovaRow': 'results', 'AnovaTable': 'results', 'ResponseTable': 'results',
-    'TaguchiAnalysis': 'results', 'TaguchiPrediction': 'results',
+    'AnovaRow': 'taguchi_results', 'AnovaTable': 'taguchi_results',
+    'ResponseTable': 'taguchi_results',
+    'TaguchiAnalysis': 'taguchi_results', 'TaguchiPrediction': 'taguchi_results',
     'TableError': 'table_csv', 'TaguchiTable': 'table_csv', 'read_taguchi_csv': 'table_csv',
     'paper_table_iv_path': 'table_csv',
     'analyse_taguchi': 'taguchi', 'smaller_is_better_sn_db': 'taguchi',
-    'format_markdown_report': 'report', 'plot_main_effects': 'plots',
+    'format_markdown_report': 'taguchi_report', 'plot_main_effects': 'main_effects_plot',
 }
 
 __all__ = sorted(_SUBMODULE_OF)

@@ -23,7 +23,7 @@ import pandas as pd
 import statsmodels.formula.api as smf
 from statsmodels.stats.anova import anova_lm
 
-from .results import AnovaRow, AnovaTable
+from .taguchi_results import AnovaRow, AnovaTable
 
 _RESPONSE_COLUMN = 'response'
 

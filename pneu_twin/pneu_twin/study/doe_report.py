@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from .report import format_markdown_report
+from .taguchi_report import format_markdown_report
 
 
 def _s(value: float | None, spec: str = '.3f') -> str:

@@ -205,5 +205,5 @@ def write_outputs(folder: Path, result: StudyResult) -> None:
                                                   allow_nan=False) + '\n')
     (folder / 'report.md').write_text(format_study_report(result), encoding='utf-8')
     if result.analysis is not None:
-        from .plots import plot_main_effects
+        from .main_effects_plot import plot_main_effects
         plot_main_effects(result.analysis, folder / 'main-effects.png')

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .results import ResponseTable, TaguchiAnalysis
+from .taguchi_results import ResponseTable, TaguchiAnalysis
 
 
 def _draw_row(axes_row, table: ResponseTable, overall: float, ylabel: str) -> None:

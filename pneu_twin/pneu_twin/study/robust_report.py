@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from .report import _anova_section, _markdown_table, _response_section
+from .taguchi_report import _anova_section, _markdown_table, _response_section
 from .robust_noise import describe
 
 

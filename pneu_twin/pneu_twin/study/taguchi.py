@@ -13,7 +13,7 @@ from scipy.stats import rankdata
 
 from .anova import categorical_anova, numeric_covariate_anova, smallest_factor
 from .l9 import L9_LEVEL_COUNT, NotOrthogonalError, find_orthogonality_violation
-from .results import ResponseTable, TaguchiAnalysis, TaguchiPrediction
+from .taguchi_results import ResponseTable, TaguchiAnalysis, TaguchiPrediction
 
 _DELTA_TIE_DECIMALS = 9
 """Deltas equal to this many decimals share a rank: level means are sums of the same

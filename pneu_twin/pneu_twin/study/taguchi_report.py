@@ -1,9 +1,9 @@
-"""Markdown report of a :class:`~.results.TaguchiAnalysis`, laid out like the paper's tables."""
+"""Markdown report of a :class:`~.taguchi_results.TaguchiAnalysis`, laid out like the paper's tables."""
 from __future__ import annotations
 
 from collections.abc import Sequence
 
-from .results import AnovaTable, ResponseTable, TaguchiAnalysis
+from .taguchi_results import AnovaTable, ResponseTable, TaguchiAnalysis
 
 
 def _number(value: float | None, spec: str = '.6g') -> str:
