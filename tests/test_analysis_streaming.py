@@ -17,7 +17,8 @@ from mcap_ros2.decoder import DecoderFactory
 import pneu_twin.analysis.bag_analysis as bag_analysis
 from pneu_twin.analysis import analyse_run
 from pneu_twin.analysis.bag_analysis import analyse_bag
-from pneu_twin.analysis.streaming import NotStreamable, StreamingAnalysis, _SpacingCounts
+from pneu_twin.analysis.stream_axis import _SpacingCounts
+from pneu_twin.analysis.streaming import NotStreamable, StreamingAnalysis
 from pneu_twin.bag import read_run, read_topics
 from pneu_twin.bag.synthetic import write_synthetic_run
 from pneu_twin.bag.writer import BagWriter

@@ -13,7 +13,10 @@ import os
 
 import numpy as np
 
-from ..bag.reader import RUN_TOPICS, BagError, TopicData, read_run, setpoint_events, stream_topics
+from ..bag.errors import BagError
+from ..bag.reader import stream_topics
+from ..bag.run_reader import RUN_TOPICS, read_run, setpoint_events
+from ..bag.topic_columns import TopicData
 from ..bag.topics import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC, STATE_A_TOPIC,
                           STATE_B_TOPIC)
 from .run_analysis import RunAnalysis, analyse_run
@@ -27,7 +30,7 @@ _AXIS_OF = {STATE_A_TOPIC: 'a', STATE_B_TOPIC: 'b'}
 class _Feed:
     """Gives each batch to the analysis, timed as the whole-bag reader times it: states
     by ``header.stamp`` (``log_time`` for a topic whose stamps are all zero), setpoints
-    as :func:`~pneu_twin.bag.reader.setpoint_events` dates them."""
+    as :func:`~pneu_twin.bag.run_reader.setpoint_events` dates them."""
 
     def __init__(self, analysis: StreamingAnalysis) -> None:
         self.analysis = analysis

@@ -13,130 +13,30 @@ and the caller analyses the whole run instead:
   streamed; one dated later only moves the steps still open;
 - the sample period (the median spacing of an axis over the whole run) decides what
   is a gap, and is only known at the end.  Each step is analysed with the median of
-  the spacings seen so far; every spacing then judged is remembered as a bound (the
-  largest judged no gap, the smallest judged a gap), and at the end the run's period
-  must put every one of them on the same side.  The gap lines, which quote the
-  period, are written at the end.  The median is exact: spacings are counted per
-  distinct value, which a run sampled on a clock keeps few.
+  the spacings seen so far, and at the end the run's period must judge every spacing
+  as it was judged (:mod:`.stream_axis` keeps the bounds).  The gap lines, which quote
+  the period, are written at the end.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ..run import MIN_STEP_M, SetpointEvents
-from .integrity import GAP_PERIODS, loss_warnings
-from .run_analysis import (EPOCH_LIKE_S, RunAnalysis, StepContext, StepParts, analyse_step, step_bounds,
-                           step_gap_lines, total_series)
+from .integrity import loss_warnings
+from .run_analysis import (EPOCH_LIKE_S, RunAnalysis, StepContext, StepParts, analyse_step,
+                           step_bounds, step_gap_lines, total_series)
 from .step import DEFAULT_BAND
-
-
-class NotStreamable(Exception):
-    """The run cannot be analysed as it streams (see the module docs): analyse it whole."""
-
-
-class _SpacingCounts:
-    """Every spacing seen, as sorted distinct values and their counts: the exact median."""
-
-    def __init__(self) -> None:
-        self.values = np.zeros(0)
-        self.counts = np.zeros(0, dtype=np.int64)
-
-    def add(self, spacings: np.ndarray) -> None:
-        if len(spacings) == 0:
-            return
-        values = np.concatenate([self.values, spacings])
-        counts = np.concatenate([self.counts, np.ones(len(spacings), dtype=np.int64)])
-        order = np.argsort(values, kind='stable')
-        values, counts = values[order], counts[order]
-        starts = np.flatnonzero(np.concatenate([[True], values[1:] != values[:-1]]))
-        self.values, self.counts = values[starts], np.add.reduceat(counts, starts)
-
-    def median(self) -> float | None:
-        """``np.median`` of the spacings (as :func:`.integrity.sample_period_s`: None
-        with fewer than two spacings, i.e. fewer than 3 samples)."""
-        total = int(self.counts.sum())
-        if total < 2:
-            return None
-        ends = np.cumsum(self.counts)
-
-        def kth(k: int) -> float:
-            return float(self.values[int(np.searchsorted(ends, k, side='right'))])
-        if total % 2:
-            return kth(total // 2)
-        return float(np.mean(np.array([kth(total // 2 - 1), kth(total // 2)])))
-
-
-@dataclass
-class _Axis:
-    """One cylinder's positions from the last sample a step still needs."""
-
-    t_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    position_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    spacings: _SpacingCounts = field(default_factory=_SpacingCounts)
-    last_ns: int | None = None
-    first_s: float | None = None
-    # Bounds every judged spacing puts on 5 x the run's period (see the module docs).
-    no_gap_max: float = -math.inf
-    gap_min: float = math.inf
-
-    def add(self, times_ns: np.ndarray, position_m: np.ndarray) -> None:
-        if len(times_ns) == 0:
-            return
-        previous = np.array([] if self.last_ns is None else [self.last_ns], dtype=np.int64)
-        joined = np.concatenate([previous, times_ns])
-        steps = np.diff(joined)
-        if np.any(steps < 0):
-            raise NotStreamable('states out of time order')
-        keep = np.ones(len(times_ns), dtype=bool)        # a resent state: keep the first
-        if len(previous):
-            keep[:] = steps != 0
-        else:
-            keep[1:] = steps != 0
-        t_new = times_ns[keep] / 1e9
-        if self.last_ns is not None:
-            spacing_from = np.array([self.last_ns]) / 1e9   # as the whole run's t_s
-        else:
-            spacing_from = np.zeros(0)
-            self.first_s = float(t_new[0])
-        spacing = np.diff(np.concatenate([spacing_from, t_new]))
-        self.spacings.add(spacing[spacing > 0])    # as sample_period_s: distinct floats
-        self.last_ns = int(times_ns[-1])
-        self.t_s = np.concatenate([self.t_s, t_new])
-        self.position_m = np.concatenate([self.position_m, position_m[keep]])
-
-    def gaps(self, period_s: float | None) -> list[tuple[float, float]]:
-        """The buffer's gaps for ``period_s``, remembering the bounds this sets."""
-        spacing = np.diff(self.t_s)
-        if period_s is None:
-            threshold = math.inf
-            where = np.zeros(0, dtype=np.int64)
-        else:
-            threshold = GAP_PERIODS * period_s
-            where = np.flatnonzero(spacing > threshold)
-        if len(spacing):
-            judged_gap = spacing > threshold
-            if np.any(~judged_gap):
-                self.no_gap_max = max(self.no_gap_max, float(spacing[~judged_gap].max()))
-            if np.any(judged_gap):
-                self.gap_min = min(self.gap_min, float(spacing[judged_gap].min()))
-        return [(float(self.t_s[i]), float(self.t_s[i + 1])) for i in where]
-
-    def period_holds(self, period_s: float | None) -> bool:
-        """The run's period judges every spacing as it was judged while streaming."""
-        threshold = math.inf if period_s is None else GAP_PERIODS * period_s
-        return self.no_gap_max <= threshold < self.gap_min
-
-    def drop_before(self, t_s: float) -> None:
-        """Forget the samples before ``t_s`` (keeping the samples at and after it)."""
-        first = int(np.searchsorted(self.t_s, t_s, side='left'))
-        self.t_s, self.position_m = self.t_s[first:].copy(), self.position_m[first:].copy()
+from .stream_axis import NotStreamable, StreamedAxis
 
 
 @dataclass
 class _Done:
+    """A step analysed: its parts, its bounds [s] and the gaps [s] it was judged with."""
+
     parts: StepParts
     t_step_s: float
     t_end_s: float
@@ -146,18 +46,17 @@ class _Done:
 class StreamingAnalysis:
     """Feed the states of both axes in time order (:meth:`add_states`), then
     :meth:`finish`; steps are analysed, and their samples dropped, as soon as both axes
-    have passed their end.
+    have passed their end; setpoints are fed as they come (:meth:`add_setpoints`).
 
-    :param setpoint: total setpoint events (sorted by time); ``setpoint_a``,
-        ``setpoint_b``: the axes'.
     :param band: settling band, fraction of each step's size, in (0, 1).
+    :raises ValueError: a band outside (0, 1).
     """
 
     def __init__(self, band: float = DEFAULT_BAND) -> None:
         if not (0.0 < band < 1.0):
             raise ValueError(f'band must be in (0, 1), got {band!r}')
         self.band = band
-        self.axes = {'a': _Axis(), 'b': _Axis()}
+        self.axes = {'a': StreamedAxis(), 'b': StreamedAxis()}
         # Setpoint events per topic key ('total', 'a', 'b') in arrival order.
         self.events: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {
             'total': [], 'a': [], 'b': []}
@@ -181,7 +80,7 @@ class StreamingAnalysis:
 
     def add_setpoints(self, which: str, t_s: np.ndarray, position_m: np.ndarray) -> None:
         """Setpoint events of ``which`` (``'total'``, ``'a'``, ``'b'``) in arrival order,
-        dated [s] as :func:`~pneu_twin.bag.reader.setpoint_events` dates them.
+        dated [s] as :func:`~pneu_twin.bag.run_reader.setpoint_events` dates them.
 
         :raises NotStreamable: an event dated before the end of a step already analysed.
         """
@@ -301,7 +200,7 @@ class StreamingAnalysis:
             b.drop_before(float(b.t_s[b_index]))
 
     # -- the end ------------------------------------------------------------------
-    def finish(self, *, losses: dict | None, truncated: bool = False, source: str = '',
+    def finish(self, *, losses: dict[str, Any] | None, truncated: bool = False, source: str = '',
                notes: tuple[str, ...] = ()) -> RunAnalysis:
         """Analyse the last step and put the run-wide lines in every step.
 

@@ -3,10 +3,17 @@
 - :mod:`.cdr`: the CDR decoder/encoder of the twin's message types;
 - :mod:`.schemas`: ``ros2msg`` schemas, type hashes and QoS metadata as rosbag2 writes them;
 - :mod:`.writer`: :class:`BagWriter`, used by the recorder node;
-- :mod:`.reader`: :func:`read_run` (a bag as a :class:`~pneu_twin.run.Run`),
-  :func:`read_topics`, and :class:`BagError` for bags that cannot be analysed.
+- :mod:`.reader`: :func:`read_topics` (the twin's topics as columns), built on
+  :mod:`.mcap_file` (the container, damaged files too), :mod:`.file_decoder` (records
+  to topics) and :mod:`.topic_columns` (messages to columns);
+- :mod:`.run_reader`: :func:`read_run` (a bag as a :class:`~pneu_twin.run.Run`: how
+  states and setpoints are timed);
+- :class:`BagError` (:mod:`.errors`) for bags that cannot be analysed.
 """
-from .reader import BagContents, BagError, TopicData, read_run, read_topics
+from .errors import BagError
+from .reader import BagContents, read_topics
+from .run_reader import read_run
+from .topic_columns import TopicData
 from .schemas import OfferedQos
 from .topics import TOPICS_BY_NAME, TWIN_TOPICS, TwinTopic
 from .writer import BagWriter

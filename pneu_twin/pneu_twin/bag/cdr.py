@@ -1,103 +1,27 @@
-"""CDR (XCDR1, plain, little or big endian) for exactly the twin's message types.
+"""CDR (XCDR1, plain, little or big endian) for exactly the twin's message types:
+decoding in bulk into columns, and one message at a time both ways.
 
 Why a hand-written decoder: the general decoders (``mcap_ros2``, ``rosbags``) build one
 Python object per message, field by field, which costs more than reading the file.
 The twin's messages have a fixed layout once the length of ``header.frame_id`` is
-known, so a batch of payloads of equal length is decoded as one numpy structured
-view, straight into columns (the arrays a :class:`~pneu_twin.run.Run` holds).  It
-needs no ROS install and knows only these types; anything else is refused.
-
-Types (ROS 2 Jazzy definitions):
-
-- ``builtin_interfaces/msg/Time``: ``int32 sec``, ``uint32 nanosec``
-- ``std_msgs/msg/Header``: ``Time stamp``, ``string frame_id``
-- ``pneu_interfaces/msg/Setpoint``: ``Header header``, ``float64 position``
-- ``pneu_interfaces/msg/CylinderState``: ``Header header``, ``float64 position``,
-  ``velocity``, ``pressure_cap``, ``pressure_rod``
-- ``pneu_interfaces/msg/ValveCommand``: ``Header header``, ``float64 voltage``,
-  ``Time state_stamp``
-- ``rosgraph_msgs/msg/Clock``: ``Time clock``
-
-Layout (XCDR1): a 4-byte encapsulation header (``00 01`` little endian, ``00 00`` big
-endian, two option bytes), then the fields, each aligned to its own size counted from
-the end of the encapsulation header.  A string is a uint32 length (including its NUL)
-and the bytes.  So after a Header whose frame_id length field is ``n`` the first
-float64 sits at ``4 + align8(12 + n)``.
-
-Byte offsets below are from the start of the serialized message (encapsulation
-header included).
+known (:mod:`.cdr_layout`), so a batch of payloads of equal length is decoded as one
+numpy structured view, straight into columns (the arrays a
+:class:`~pneu_twin.run.Run` holds).  It needs no ROS install and knows only these
+types; anything else is refused.
 """
 from __future__ import annotations
 
 import struct
 from collections.abc import Mapping, Sequence
-from functools import lru_cache
 
 import numpy as np
 
-SETPOINT = 'pneu_interfaces/msg/Setpoint'
-CYLINDER_STATE = 'pneu_interfaces/msg/CylinderState'
-VALVE_COMMAND = 'pneu_interfaces/msg/ValveCommand'
-CLOCK = 'rosgraph_msgs/msg/Clock'
-
-# Columns decode_columns() returns per type: times as int64 [ns], the rest float64 in
-# the message's SI unit.
-COLUMNS: dict[str, tuple[str, ...]] = {
-    SETPOINT: ('stamp_ns', 'position'),
-    CYLINDER_STATE: ('stamp_ns', 'position', 'velocity', 'pressure_cap', 'pressure_rod'),
-    VALVE_COMMAND: ('stamp_ns', 'voltage', 'state_stamp_ns'),
-    CLOCK: ('clock_ns',),
-}
-
-# The definition each decoder assumes: (type, name) of the type's own fields, nested
-# types as pkg/Type.  A bag whose schema says otherwise is not decoded with it.
-FIELDS: dict[str, tuple[tuple[str, str], ...]] = {
-    SETPOINT: (('std_msgs/Header', 'header'), ('float64', 'position')),
-    CYLINDER_STATE: (('std_msgs/Header', 'header'), ('float64', 'position'),
-                     ('float64', 'velocity'), ('float64', 'pressure_cap'),
-                     ('float64', 'pressure_rod')),
-    VALVE_COMMAND: (('std_msgs/Header', 'header'), ('float64', 'voltage'),
-                    ('builtin_interfaces/Time', 'state_stamp')),
-    CLOCK: (('builtin_interfaces/Time', 'clock'),),
-}
-
-# float64 fields after the header, in order.
-_DOUBLES: dict[str, tuple[str, ...]] = {
-    SETPOINT: ('position',),
-    CYLINDER_STATE: ('position', 'velocity', 'pressure_cap', 'pressure_rod'),
-    VALVE_COMMAND: ('voltage',),
-}
-# Bytes after the first float64 offset: the doubles, then ValveCommand's state_stamp.
-_TAIL_BYTES = {SETPOINT: 8, CYLINDER_STATE: 32, VALVE_COMMAND: 16}
-
-_ENCAPSULATION_HEADER = 4
-_STRLEN_OFFSET = 12          # encapsulation header + Time
-_CLOCK_SIZE = 12             # encapsulation header + Time
-
-
-class CdrError(ValueError):
-    """A payload that is not a valid XCDR1 encoding of the expected type."""
-
-
-def _endian(data: bytes | memoryview) -> str:
-    """struct/numpy byte-order prefix from the encapsulation header."""
-    if len(data) < _ENCAPSULATION_HEADER:
-        raise CdrError(f'{len(data)} bytes: shorter than the CDR encapsulation header')
-    if data[0] != 0 or data[1] not in (0, 1):
-        raise CdrError(f'encapsulation {data[0]:02x}{data[1]:02x} is not plain XCDR1 '
-                       '(0000 big endian or 0001 little endian)')
-    return '<' if data[1] == 1 else '>'
-
-
-def _first_double_offset(strlen: int) -> int:
-    """Offset of the first float64 after a Header whose frame_id length field is strlen."""
-    end = _STRLEN_OFFSET + 4 + strlen - _ENCAPSULATION_HEADER   # from the CDR origin
-    return _ENCAPSULATION_HEADER + (end + 7) // 8 * 8
-
-
-def _check_type(msgtype: str) -> None:
-    if msgtype not in COLUMNS:
-        raise CdrError(f'no decoder for {msgtype!r}; known: {", ".join(COLUMNS)}')
+# The type names and columns are this codec's vocabulary: callers pass them in
+# (``cdr.decode_columns(cdr.CYLINDER_STATE, ...)``) and read them out.
+from .cdr_layout import (CLOCK, CLOCK_SIZE, COLUMNS, CYLINDER_STATE, DOUBLES,  # noqa: F401
+                         ENCAPSULATION_HEADER, SETPOINT, STRLEN_OFFSET, TAIL_BYTES,
+                         VALVE_COMMAND, CdrError, byte_order, check_type, first_double_offset,
+                         row_dtype)
 
 
 def serialized_size(msgtype: str, data: bytes | memoryview) -> int:
@@ -105,37 +29,18 @@ def serialized_size(msgtype: str, data: bytes | memoryview) -> int:
 
     :raises CdrError: when ``data`` is too short for the type or not XCDR1.
     """
-    _check_type(msgtype)
-    endian = _endian(data)
+    check_type(msgtype)
+    endian = byte_order(data)
     if msgtype == CLOCK:
-        size = _CLOCK_SIZE
+        size = CLOCK_SIZE
     else:
-        if len(data) < _STRLEN_OFFSET + 4:
+        if len(data) < STRLEN_OFFSET + 4:
             raise CdrError(f'{msgtype}: {len(data)} bytes, too short for a Header')
-        (strlen,) = struct.unpack_from(endian + 'I', data, _STRLEN_OFFSET)
-        size = _first_double_offset(strlen) + _TAIL_BYTES[msgtype]
+        (strlen,) = struct.unpack_from(endian + 'I', data, STRLEN_OFFSET)
+        size = first_double_offset(strlen) + TAIL_BYTES[msgtype]
     if len(data) < size:
         raise CdrError(f'{msgtype}: {len(data)} bytes, the encoding needs {size}')
     return size
-
-
-@lru_cache(maxsize=256)
-def _row_dtype(msgtype: str, endian: str, strlen: int, row_bytes: int) -> np.dtype:
-    """numpy structured dtype of one message row of ``row_bytes`` bytes."""
-    names, formats, offsets = ['sec', 'nanosec'], [endian + 'i4', endian + 'u4'], [4, 8]
-    if msgtype != CLOCK:
-        offset = _first_double_offset(strlen)
-        for name in _DOUBLES[msgtype]:
-            names.append(name)
-            formats.append(endian + 'f8')
-            offsets.append(offset)
-            offset += 8
-        if msgtype == VALVE_COMMAND:
-            names += ['state_sec', 'state_nanosec']
-            formats += [endian + 'i4', endian + 'u4']
-            offsets += [offset, offset + 4]
-    return np.dtype({'names': names, 'formats': formats, 'offsets': offsets,
-                     'itemsize': row_bytes})
 
 
 def _stamp_ns(sec: np.ndarray, nanosec: np.ndarray) -> np.ndarray:
@@ -147,7 +52,7 @@ def _columns_of_rows(msgtype: str, rows: np.ndarray) -> dict[str, np.ndarray]:
     if msgtype == CLOCK:
         return {'clock_ns': _stamp_ns(rows['sec'], rows['nanosec'])}
     out = {'stamp_ns': _stamp_ns(rows['sec'], rows['nanosec'])}
-    for name in _DOUBLES[msgtype]:
+    for name in DOUBLES[msgtype]:
         out[name] = rows[name].astype(np.float64)
     if msgtype == VALVE_COMMAND:
         out['state_stamp_ns'] = _stamp_ns(rows['state_sec'], rows['state_nanosec'])
@@ -168,31 +73,31 @@ def decode_rows(msgtype: str, raw: np.ndarray) -> dict[str, np.ndarray]:
     :returns: the columns, as :func:`decode_columns`.
     :raises CdrError: on a malformed payload.
     """
-    _check_type(msgtype)
+    check_type(msgtype)
     count, row_bytes = raw.shape
     raw = np.ascontiguousarray(raw)
     if count == 0:
         return {name: np.zeros(0, dtype=np.int64 if name.endswith('_ns') else np.float64)
                 for name in COLUMNS[msgtype]}
-    if row_bytes < _ENCAPSULATION_HEADER:
+    if row_bytes < ENCAPSULATION_HEADER:
         raise CdrError(f'{msgtype}: {row_bytes} bytes, shorter than the encapsulation header')
     if np.any(raw[:, 0] != 0) or np.any(raw[:, 1] > 1):
         bad = int(np.flatnonzero((raw[:, 0] != 0) | (raw[:, 1] > 1))[0])
-        _endian(raw[bad, :4].tobytes())  # raises with the offending header
+        byte_order(raw[bad, :4].tobytes())  # raises with the offending header
     little = raw[:, 1] == 1
     if msgtype == CLOCK:
         strlens = np.zeros(count, dtype=np.int64)
     else:
-        if row_bytes < _STRLEN_OFFSET + 4:
+        if row_bytes < STRLEN_OFFSET + 4:
             raise CdrError(f'{msgtype}: {row_bytes} bytes, too short for a Header')
-        strlen_bytes = np.ascontiguousarray(raw[:, _STRLEN_OFFSET:_STRLEN_OFFSET + 4])
+        strlen_bytes = np.ascontiguousarray(raw[:, STRLEN_OFFSET:STRLEN_OFFSET + 4])
         strlens = np.where(little, strlen_bytes.view('<u4')[:, 0],
                            strlen_bytes.view('>u4')[:, 0]).astype(np.int64)
     # Usually one group: every message of a topic has the same byte order and frame_id.
     if np.all(little == little[0]) and np.all(strlens == strlens[0]):
         is_little, strlen = bool(little[0]), int(strlens[0])
         _check_fits(msgtype, strlen, row_bytes)
-        rows = raw.view(_row_dtype(msgtype, '<' if is_little else '>', strlen, row_bytes))[:, 0]
+        rows = raw.view(row_dtype(msgtype, '<' if is_little else '>', strlen, row_bytes))[:, 0]
         return _columns_of_rows(msgtype, rows)
     group_key = strlens * 2 + little
     groups = [(bool(key % 2), int(key // 2)) for key in np.unique(group_key)]
@@ -202,7 +107,7 @@ def decode_rows(msgtype: str, raw: np.ndarray) -> dict[str, np.ndarray]:
         _check_fits(msgtype, strlen, row_bytes)
         select = group_key == strlen * 2 + int(is_little)
         rows = np.ascontiguousarray(raw[select]).view(
-            _row_dtype(msgtype, '<' if is_little else '>', strlen, row_bytes))[:, 0]
+            row_dtype(msgtype, '<' if is_little else '>', strlen, row_bytes))[:, 0]
         for name, column in _columns_of_rows(msgtype, rows).items():
             out[name][select] = column
     return out
@@ -210,9 +115,9 @@ def decode_rows(msgtype: str, raw: np.ndarray) -> dict[str, np.ndarray]:
 
 def _check_fits(msgtype: str, strlen: int, row_bytes: int) -> None:
     if msgtype == CLOCK:
-        need = _CLOCK_SIZE
+        need = CLOCK_SIZE
     else:
-        need = _first_double_offset(strlen) + _TAIL_BYTES[msgtype]
+        need = first_double_offset(strlen) + TAIL_BYTES[msgtype]
     if row_bytes < need:
         raise CdrError(f'{msgtype}: {row_bytes} bytes, the encoding needs {need} '
                        f'(frame_id length field {strlen})')
@@ -233,7 +138,7 @@ def decode_columns(msgtype: str, payloads: Sequence[bytes]) -> dict[str, np.ndar
         as float64.
     :raises CdrError: on an unknown type or a malformed payload.
     """
-    _check_type(msgtype)
+    check_type(msgtype)
     count = len(payloads)
     if count == 0:
         return {name: np.zeros(0, dtype=np.int64 if name.endswith('_ns') else np.float64)
@@ -262,16 +167,16 @@ def decode_message(msgtype: str, data: bytes | memoryview) -> dict[str, object]:
     :raises CdrError: on an unknown type or a malformed payload.
     """
     size = serialized_size(msgtype, data)
-    endian = _endian(data)
+    endian = byte_order(data)
     sec, nanosec = struct.unpack_from(endian + 'iI', data, 4)
     if msgtype == CLOCK:
         return {'clock.sec': sec, 'clock.nanosec': nanosec}
-    (strlen,) = struct.unpack_from(endian + 'I', data, _STRLEN_OFFSET)
-    raw_id = bytes(data[_STRLEN_OFFSET + 4:_STRLEN_OFFSET + 4 + strlen])
+    (strlen,) = struct.unpack_from(endian + 'I', data, STRLEN_OFFSET)
+    raw_id = bytes(data[STRLEN_OFFSET + 4:STRLEN_OFFSET + 4 + strlen])
     out: dict[str, object] = {'header.stamp.sec': sec, 'header.stamp.nanosec': nanosec,
                               'header.frame_id': raw_id.split(b'\0', 1)[0].decode('utf-8')}
-    offset = _first_double_offset(strlen)
-    names = _DOUBLES[msgtype]
+    offset = first_double_offset(strlen)
+    names = DOUBLES[msgtype]
     out.update(zip(names, struct.unpack_from(endian + 'd' * len(names), data, offset)))
     if msgtype == VALVE_COMMAND:
         state_sec, state_nanosec = struct.unpack_from(endian + 'iI', data, offset + 8)
@@ -287,7 +192,7 @@ def encode_message(msgtype: str, values: Mapping[str, object], *,
     The inverse of :func:`decode_message`; padding bytes are zero and there is no
     trailing padding.  Used to write synthetic bags and by the tests.
     """
-    _check_type(msgtype)
+    check_type(msgtype)
     endian = '>' if big_endian else '<'
     head = b'\x00\x00\x00\x00' if big_endian else b'\x00\x01\x00\x00'
     if msgtype == CLOCK:
@@ -297,8 +202,8 @@ def encode_message(msgtype: str, values: Mapping[str, object], *,
     body = head + struct.pack(endian + 'iII', int(values.get('header.stamp.sec', 0)),
                               int(values.get('header.stamp.nanosec', 0)), len(frame_id))
     body += frame_id
-    body += b'\0' * (_first_double_offset(len(frame_id)) - len(body))
-    names = _DOUBLES[msgtype]
+    body += b'\0' * (first_double_offset(len(frame_id)) - len(body))
+    names = DOUBLES[msgtype]
     body += struct.pack(endian + 'd' * len(names), *(float(values.get(n, 0.0)) for n in names))
     if msgtype == VALVE_COMMAND:
         body += struct.pack(endian + 'iI', int(values.get('state_stamp.sec', 0)),
@@ -316,7 +221,7 @@ def encode_columns(msgtype: str, columns: Mapping[str, np.ndarray], *,
     :param frame_id: ``header.frame_id`` of every message.
     :returns: one ``bytes`` per message.
     """
-    _check_type(msgtype)
+    check_type(msgtype)
     lengths = {len(np.asarray(v)) for v in columns.values()}
     if len(lengths) > 1:
         raise ValueError(f'columns of unequal length: {sorted(lengths)}')
@@ -326,7 +231,7 @@ def encode_columns(msgtype: str, columns: Mapping[str, np.ndarray], *,
     strlen = 0 if msgtype == CLOCK else len(frame_id.encode('utf-8')) + 1
     rows = np.empty((count, row_bytes), dtype=np.uint8)
     rows[:] = np.frombuffer(template, dtype=np.uint8)
-    fields = rows.view(_row_dtype(msgtype, '<', strlen, row_bytes))[:, 0]
+    fields = rows.view(row_dtype(msgtype, '<', strlen, row_bytes))[:, 0]
 
     def put_time(sec: str, nanosec: str, name: str) -> None:
         if name in columns:
@@ -335,7 +240,7 @@ def encode_columns(msgtype: str, columns: Mapping[str, np.ndarray], *,
             fields[sec], fields[nanosec] = sec_part, nanosec_part
 
     put_time('sec', 'nanosec', 'clock_ns' if msgtype == CLOCK else 'stamp_ns')
-    for name in _DOUBLES.get(msgtype, ()):
+    for name in DOUBLES.get(msgtype, ()):
         if name in columns:
             fields[name] = np.asarray(columns[name], dtype=np.float64)
     if msgtype == VALVE_COMMAND:

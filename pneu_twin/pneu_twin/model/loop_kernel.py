@@ -9,11 +9,10 @@ import numba
 
 from pneu_control.logic import p_law_voltage
 
-from . import kernel as k
+from .integrator import period_step
+from .layout import STATE_AXIS, X
 
 _p_law = numba.njit(cache=True)(p_law_voltage)
-
-
 
 @numba.njit(cache=True)
 def run_closed_loop(state, params, gains, before, after, step_index, n_steps, period, n_sub,
@@ -26,7 +25,7 @@ def run_closed_loop(state, params, gains, before, after, step_index, n_steps, pe
     :param before: (N, 2) setpoints of A and B [m] before the step.
     :param after: (N, 2) setpoints of A and B [m] from control instant ``step_index`` on.
     :param n_sub: substeps per period while anything moves.
-    :param n_rest: substeps per period while both pistons rest (``kernel.period_step``).
+    :param n_rest: substeps per period while both pistons rest (:func:`.integrator.period_step`).
     :param states: (n_steps+1, N, 10) output: the state at each control instant.
     :param commands: (n_steps+1, N, 2) output: the valve voltages [V] from each instant.
     :param setpoints: (n_steps+1, N, 2) output: the setpoints in force at each instant.
@@ -39,9 +38,9 @@ def run_closed_loop(state, params, gains, before, after, step_index, n_steps, pe
         for step in range(n_steps + 1):
             target = after[i] if step >= step_index else before[i]
             states[step, i] = s
-            u[0] = _p_law(gains[i], target[0], s[k.X])
-            u[1] = _p_law(gains[i], target[1], s[k.STATE_AXIS + k.X])
+            u[0] = _p_law(gains[i], target[0], s[X])
+            u[1] = _p_law(gains[i], target[1], s[STATE_AXIS + X])
             commands[step, i] = u
             setpoints[step, i] = target
             if step < n_steps:
-                k.period_step(s, params[i], u, period, n_sub, n_rest, mass_in[i], work[i])
+                period_step(s, params[i], u, period, n_sub, n_rest, mass_in[i], work[i])

@@ -11,7 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernel as k
+from .integrator import advance
+from .layout import P1, P2, STATE_AXIS, V, X
 from .packing import initial_state, pack
 from .params import PlantParams
 
@@ -21,7 +22,7 @@ DEFAULT_PERIOD_S = 1e-3
 # of paper-as-read).  Exact friction has no stiff damper, so the substep is set by
 # accuracy alone: 0.1 ms cost 2.5x the time for 0.005 mm.
 DEFAULT_SUBSTEP_S = 2.5e-4      # while anything moves
-# While both pistons rest (kernel.period_step): 1 ms would do for the smooth fill, but
+# While both pistons rest (integrator.period_step): 1 ms would do for the smooth fill, but
 # the explicit pressures then chatter by +-40 Pa where a chamber sits at its port
 # pressure (0.5 ms: none measurable), for 5 % of the factorial's time.
 DEFAULT_REST_SUBSTEP_S = 5e-4
@@ -107,13 +108,13 @@ class Plant:
 
     @property
     def state_vector(self) -> np.ndarray:
-        """A copy of the kernel state (layout in :mod:`pneu_twin.model.kernel`)."""
+        """A copy of the state vector (layout in :mod:`pneu_twin.model.layout`)."""
         return self._state[0].copy()
 
     def reading(self) -> PlantReading:
         s = self._state[0]
-        axes = [AxisReading(float(s[o + k.X]), float(s[o + k.V]), float(s[o + k.P1]),
-                            float(s[o + k.P2])) for o in (0, k.STATE_AXIS)]
+        axes = [AxisReading(float(s[o + X]), float(s[o + V]), float(s[o + P1]),
+                            float(s[o + P2])) for o in (0, STATE_AXIS)]
         return PlantReading(self.t_s, axes[0], axes[1])
 
     def step(self, voltage_a_v: float, voltage_b_v: float) -> PlantReading:
@@ -125,7 +126,7 @@ class Plant:
         """
         self._u[0, 0] = check_voltage('voltage_a', voltage_a_v)
         self._u[0, 1] = check_voltage('voltage_b', voltage_b_v)
-        k.advance(self._state, self._p, self._u, self.period_s, self.n_sub, self.n_rest,
-                  self.mass_in_kg, self.friction_work_j)
+        advance(self._state, self._p, self._u, self.period_s, self.n_sub, self.n_rest,
+                self.mass_in_kg, self.friction_work_j)
         self.steps += 1
         return self.reading()

@@ -19,7 +19,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from ..calibration import FitOptions, calibrate, resolve_free
+from ..calibration import CalibrationResult, FitOptions, calibrate, resolve_free
 from ..model.params import PRESET_DIR, PlantParams
 from ..model.sizes import sized_params
 from .fidelity_plausibility import design_bores, judge, violations
@@ -39,7 +39,7 @@ OPTIMUM_LEVELS = (3, 3, 1, 2)   # Table V
 
 
 def wide_fit(reading: Reading, start: PlantParams | None = None,
-             options: FitOptions = WIDE_FIT):
+             options: FitOptions = WIDE_FIT) -> CalibrationResult:
     """Refit a reading with :data:`WIDE_BOUNDS` from ``start`` (default: its base, with
     values clipped into the bounds).
 
@@ -56,7 +56,7 @@ def wide_fit(reading: Reading, start: PlantParams | None = None,
 PLAUSIBLE_REFIT = FitOptions(starts=32, refine=2, max_nfev=8, profile_points=0, seed=2)
 
 
-def plausible_refit(reading: Reading, options: FitOptions = PLAUSIBLE_REFIT):
+def plausible_refit(reading: Reading, options: FitOptions = PLAUSIBLE_REFIT) -> dict[str, Any]:
     """Refit a reading's lost friction values inside the plausible box of its bores (as the
     study does, with a larger search), for a preset: returns the evaluation (JSON data)
     with the fitted values."""

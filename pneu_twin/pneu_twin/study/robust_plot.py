@@ -5,9 +5,13 @@ Drawn on an Agg canvas of its own (no pyplot, no display), matplotlib imported i
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .robust_study import RobustResult
 
 
-def plot_robust_effects(result, png_path: str | Path, dpi: int = 120) -> Path:
+def plot_robust_effects(result: RobustResult, png_path: str | Path, dpi: int = 120) -> Path:
     """Write the main-effects plot of a :class:`~.robust_study.RobustResult`.
 
     :param result: the study result.

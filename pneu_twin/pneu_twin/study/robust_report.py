@@ -2,9 +2,13 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
-from .taguchi_report import _anova_section, _markdown_table, _response_section
 from .robust_noise import describe
+from .taguchi_report import anova_section, markdown_table, response_section
+
+if TYPE_CHECKING:
+    from .robust_study import RobustResult
 
 
 def _levels(levels: Sequence[int]) -> str:
@@ -15,7 +19,7 @@ def _cell(value: float, settled: bool) -> str:
     return f'{value:.3f}' + ('' if settled else '*')
 
 
-def _header(result) -> list[str]:
+def _header(result: RobustResult) -> list[str]:
     c = result.config
     engine = result.engine
     return [
@@ -29,13 +33,13 @@ def _header(result) -> list[str]:
         f'that does not settle within {c.duration_s:g} s counts as {c.duration_s:g} s '
         '(censored, marked *).', '',
         '## Noise factors', '', *(f'- {line}' for line in describe(result.noise, result.outer)),
-        '', *_markdown_table(
+        '', *markdown_table(
             ['outer run', 'levels', *result.outer[0].values.keys()],
             [[str(o.run), _levels(o.levels), *(f'{v:g}' for v in o.values.values())]
              for o in result.outer])]
 
 
-def _trials(result) -> list[str]:
+def _trials(result: RobustResult) -> list[str]:
     rows = []
     for n, (levels, times, settled, sn, mean, std) in enumerate(zip(
             result.inner, result.settling_times_s, result.settled, result.sn_db,
@@ -43,11 +47,11 @@ def _trials(result) -> list[str]:
         rows.append([str(n), _levels(levels), *(_cell(t, s) for t, s in zip(times, settled)),
                      f'{sn:.3f}', f'{mean:.3f}', f'{std:.3f}'])
     return ['## Settling time [s] of each trial under each noise condition', '',
-            *_markdown_table(['trial', 'P1P2P3P4', *(f'N{o.run}' for o in result.outer),
+            *markdown_table(['trial', 'P1P2P3P4', *(f'N{o.run}' for o in result.outer),
                               'S/N [dB]', 'mean [s]', 'std [s]'], rows)]
 
 
-def _confirmations(result) -> list[str]:
+def _confirmations(result: RobustResult) -> list[str]:
     if not result.confirmations:
         return []
     rows = [[c.label, _levels(c.levels), f'{c.sn_db:.3f}', f'{c.predicted_sn_db:.3f}',
@@ -56,12 +60,12 @@ def _confirmations(result) -> list[str]:
     detail = [[_levels(c.levels), *(_cell(t, s) for t, s in zip(c.settling_times_s, c.settled))]
               for c in result.confirmations]
     return ['## Confirmation runs under every noise condition', '',
-            *_markdown_table(['what', 'P1P2P3P4', 'S/N [dB]', 'predicted S/N', 'mean [s]',
+            *markdown_table(['what', 'P1P2P3P4', 'S/N [dB]', 'predicted S/N', 'mean [s]',
                               'predicted mean', 'std [s]', 'worst [s]', 'not settled'], rows),
-            '', *_markdown_table(['P1P2P3P4', *(f'N{o.run}' for o in result.outer)], detail)]
+            '', *markdown_table(['P1P2P3P4', *(f'N{o.run}' for o in result.outer)], detail)]
 
 
-def _verdict(result) -> list[str]:
+def _verdict(result: RobustResult) -> list[str]:
     robust, fastest = result.optimum, result.fastest
     lines = ['## Verdict', '',
              f'- most robust (highest mean S/N per factor): {_levels(robust)}',
@@ -89,22 +93,22 @@ def _verdict(result) -> list[str]:
     return lines + [f'- note: {note}' for note in result.notes]
 
 
-def format_robust_report(result) -> str:
+def format_robust_report(result: RobustResult) -> str:
     """The study as Markdown: noise, responses, response tables, ANOVAs, optima, verdict."""
     a = result.analysis
     sn_anova = result.sn_anova
     pooled = ', '.join(sn_anova['categorical_pooled'].pooled_into_error)
     sections = [
         _header(result), _trials(result), _verdict(result), _confirmations(result),
-        _response_section('Response table', a.sn_table, a.level_count),
-        _response_section('Response table', a.mean_table, a.level_count),
-        _anova_section('ANOVA of the S/N ratio, categorical factors', sn_anova['categorical']),
-        _anova_section(f'ANOVA of the S/N ratio, categorical factors, {pooled} pooled',
+        response_section('Response table', a.sn_table, a.level_count),
+        response_section('Response table', a.mean_table, a.level_count),
+        anova_section('ANOVA of the S/N ratio, categorical factors', sn_anova['categorical']),
+        anova_section(f'ANOVA of the S/N ratio, categorical factors, {pooled} pooled',
                        sn_anova['categorical_pooled']),
-        _anova_section('ANOVA of the S/N ratio, numeric covariates (as the paper)',
+        anova_section('ANOVA of the S/N ratio, numeric covariates (as the paper)',
                        sn_anova['numeric']),
-        _anova_section('ANOVA of the settling time (every run an observation), categorical '
+        anova_section('ANOVA of the settling time (every run an observation), categorical '
                        'factors', a.categorical_anova),
-        _anova_section('ANOVA of the settling time, numeric covariates', a.numeric_anova),
+        anova_section('ANOVA of the settling time, numeric covariates', a.numeric_anova),
     ]
     return '\n\n'.join('\n'.join(section) for section in sections if section) + '\n'

@@ -16,16 +16,21 @@ import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..engine.tasks import DEFAULT_BATCH_SIZE, RunSpec
+from .robust_analysis import (PAPER_OPTIMUM, Confirmation, analyse_outer_responses, confirm,
+                              confirmation_candidates)
 from .robust_noise import DEFAULT_NOISE, NoiseError, NoiseSpec, OuterCondition
 
-FACTOR_NAMES = ('P1', 'P2', 'P3', 'P4')
-PAPER_OPTIMUM = (3, 3, 1, 2)
-"""The paper's nominal (noise-free) optimum, Table V."""
+if TYPE_CHECKING:   # annotations only: the engine and the analysis load when used
+    from ..engine.executors import Executor
+    from ..engine.sweep import SweepProgress
+    from ..model.params import PlantParams
+    from .taguchi_results import AnovaTable, TaguchiAnalysis
+
 INNER_ARRAYS = ('L9',)
 
 
@@ -59,7 +64,7 @@ class RobustConfig:
 class StudyPlan:
     """The study's inputs, checked, before anything runs."""
 
-    base: Any
+    base: PlantParams
     noise: NoiseSpec
     design: np.ndarray
     conditions: tuple[OuterCondition, ...]
@@ -118,34 +123,6 @@ def plan_study(config: RobustConfig) -> StudyPlan:
     return StudyPlan(base, spec, design, conditions)
 
 
-@dataclass(frozen=True)
-class Confirmation:
-    """A size combination run under every noise condition.
-
-    :param label: why it was run (robust optimum, fastest on average, paper's optimum).
-    :param levels: levels of P1..P4.
-    :param settling_times_s: response per outer run [s] (censored runs at the duration).
-    :param settled: per outer run.
-    :param sn_db: smaller-is-better S/N over the outer runs [dB].
-    :param mean_s: mean response [s]; ``std_s`` sample standard deviation [s];
-        ``worst_s`` largest response [s].
-    :param predicted_sn_db: Taguchi's additive prediction of the S/N [dB].
-    :param predicted_mean_s: additive prediction of the mean [s].
-    :param trial_in_design: the L9 trial with these levels, or None.
-    """
-
-    label: str
-    levels: tuple[int, ...]
-    settling_times_s: tuple[float, ...]
-    settled: tuple[bool, ...]
-    sn_db: float
-    mean_s: float
-    std_s: float
-    worst_s: float
-    predicted_sn_db: float
-    predicted_mean_s: float
-    trial_in_design: int | None
-
 
 @dataclass(frozen=True)
 class RobustResult:
@@ -164,8 +141,8 @@ class RobustResult:
     sn_db: tuple[float, ...]
     mean_s: tuple[float, ...]
     std_s: tuple[float, ...]
-    analysis: Any
-    sn_anova: dict[str, Any]
+    analysis: TaguchiAnalysis
+    sn_anova: dict[str, AnovaTable | None]
     optimum: tuple[int, ...]
     fastest: tuple[int, ...]
     confirmations: tuple[Confirmation, ...]
@@ -204,78 +181,10 @@ def _plain(value: Any) -> Any:
     return value
 
 
-def _sn(row: Sequence[float]) -> float:
-    from .taguchi import smaller_is_better_sn_db
-    return smaller_is_better_sn_db(row)
 
-
-def _std(values: np.ndarray) -> float:
-    return float(np.std(values, ddof=1)) if values.size > 1 else 0.0
-
-
-def _sn_anova(design: np.ndarray, sn: np.ndarray) -> dict[str, Any]:
-    """ANOVA of the per-trial S/N: one value per trial, so categorical is saturated."""
-    from .anova import categorical_anova, numeric_covariate_anova, smallest_factor
-
-    runs = sn[:, np.newaxis]
-    categorical = categorical_anova(design, runs, FACTOR_NAMES)
-    return {'numeric': numeric_covariate_anova(design, runs, FACTOR_NAMES),
-            'categorical': categorical,
-            'categorical_pooled': categorical_anova(design, runs, FACTOR_NAMES,
-                                                    [smallest_factor(categorical)])}
-
-
-@dataclass(frozen=True)
-class OuterAnalysis:
-    """The analysis of an inner x outer table of responses.
-
-    :param analysis: the Taguchi analysis (S/N over each trial's outer runs; response
-        tables; ANOVA of the response with every run an observation).
-    :param sn_anova: ANOVA of the per-trial S/N: ``numeric``, ``categorical``
-        (saturated: no F) and ``categorical_pooled`` (smallest factor pooled).
-    :param std_s: sample standard deviation of each trial's outer runs [s].
-    :param optimum: the robust optimum: per factor the level of highest mean S/N.
-    :param fastest: per factor the level of lowest mean response.
-    """
-
-    analysis: Any
-    sn_anova: dict[str, Any]
-    std_s: tuple[float, ...]
-    optimum: tuple[int, ...]
-    fastest: tuple[int, ...]
-
-
-def analyse_outer_responses(design: np.ndarray, y: np.ndarray) -> OuterAnalysis:
-    """Analyse responses ``y`` (trials x outer runs, > 0) of the inner array ``design``.
-
-    :param design: int array (trials, 4), levels 1-3 (the L9).
-    :param y: responses [s], one row per trial, one column per outer run.
-    """
-    from .taguchi import analyse_taguchi
-
-    analysis = analyse_taguchi(design, y, factor_names=FACTOR_NAMES)
-    fastest = tuple(int(np.argmin(means)) + 1 for means in analysis.mean_table.level_means)
-    return OuterAnalysis(analysis, _sn_anova(design, np.asarray(analysis.sn_db)),
-                         tuple(_std(row) for row in np.asarray(y, dtype=float)),
-                         tuple(analysis.optimal_levels), fastest)
-
-
-def _candidates(optimum: tuple[int, ...], fastest: tuple[int, ...]) -> list[tuple[str, tuple]]:
-    out: list[tuple[str, tuple]] = []
-    for label, levels in (('robust optimum (highest mean S/N)', optimum),
-                          ('fastest on average (lowest mean settling time)', fastest),
-                          ("paper's nominal optimum", PAPER_OPTIMUM)):
-        for index, (other, known) in enumerate(out):
-            if known == levels:
-                out[index] = (f'{other}; {label}', known)
-                break
-        else:
-            out.append((label, levels))
-    return out
-
-
-def run_robust(config: RobustConfig, executor, plan: StudyPlan | None = None,
-               on_progress: Callable[[str, Any], None] | None = None) -> RobustResult:
+def run_robust(config: RobustConfig, executor: Executor, plan: StudyPlan | None = None,
+               on_progress: Callable[[str, SweepProgress], None] | None = None
+               ) -> RobustResult:
     """Run (or resume) the study on ``executor`` and analyse it.
 
     :param executor: an engine executor (:mod:`pneu_twin.engine.executors`).
@@ -284,7 +193,6 @@ def run_robust(config: RobustConfig, executor, plan: StudyPlan | None = None,
     """
     from ..engine.store import TaskStore
     from ..engine.sweep import run_sweep
-    from .taguchi import additive_prediction
 
     plan = plan or plan_study(config)
     # A graph executor keeps its results apart from the offline ones (its own folder).
@@ -304,23 +212,16 @@ def run_robust(config: RobustConfig, executor, plan: StudyPlan | None = None,
 
     confirmations: list[Confirmation] = []
     if config.confirm:
-        candidates = _candidates(optimum, fastest)
+        candidates = confirmation_candidates(optimum, fastest)
         confirm_runs = [run for label, levels in candidates
                         for run in plan.runs_at(levels, 'levels-' + ''.join(map(str, levels)),
                                                 config)]
         results = run_sweep(confirm_runs, executor, store, config.batch_size,
                             report('confirmation'))
-        overall_sn, overall_mean = float(np.mean(analysis.sn_db)), float(np.mean(y))
         for index, (label, levels) in enumerate(candidates):
             chunk = results[index * n_outer:(index + 1) * n_outer]
-            row = np.array([o.response_s for o in chunk])
-            prediction = additive_prediction(levels, analysis.sn_table, analysis.mean_table,
-                                             overall_sn, overall_mean, design)
-            confirmations.append(Confirmation(
-                label, tuple(levels), tuple(float(v) for v in row),
-                tuple(bool(o.settled) for o in chunk), _sn(row), float(row.mean()), _std(row),
-                float(row.max()), prediction.sn_db, prediction.response,
-                prediction.trial_in_design))
+            confirmations.append(confirm(label, levels, [o.response_s for o in chunk],
+                                         [o.settled for o in chunk], found, y, design))
     notes = []
     censored = int((~settled).sum())
     if censored:

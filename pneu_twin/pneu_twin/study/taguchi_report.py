@@ -10,7 +10,7 @@ def _number(value: float | None, spec: str = '.6g') -> str:
     return '-' if value is None else format(value, spec)
 
 
-def _markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
     lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
     lines += ['| ' + ' | '.join(row) + ' |' for row in rows]
     return lines
@@ -24,17 +24,17 @@ def _trials_section(analysis: TaguchiAnalysis) -> list[str]:
     rows = [[str(trial), *(str(level) for level in levels), _number(mean), _number(sn, '.5f')]
             for trial, (levels, mean, sn) in enumerate(
                 zip(analysis.design_levels, analysis.mean_response, analysis.sn_db), start=1)]
-    return ['## Trials', '', *_markdown_table(
+    return ['## Trials', '', *markdown_table(
         ['trial', *analysis.factor_names, response_header, 'S/N [dB]'], rows)]
 
 
-def _response_section(title: str, table: ResponseTable, level_count: int) -> list[str]:
+def response_section(title: str, table: ResponseTable, level_count: int) -> list[str]:
     rows = [[str(level), *(_number(means[level - 1], '.5f') for means in table.level_means)]
             for level in range(1, level_count + 1)]
     rows.append(['Delta', *(_number(delta, '.5f') for delta in table.delta)])
     rows.append(['Rank', *(str(rank) for rank in table.rank)])
     return [f'## {title}: {table.quantity}', '',
-            *_markdown_table(['level', *table.factor_names], rows)]
+            *markdown_table(['level', *table.factor_names], rows)]
 
 
 def _optimum_section(analysis: TaguchiAnalysis) -> list[str]:
@@ -51,7 +51,7 @@ def _optimum_section(analysis: TaguchiAnalysis) -> list[str]:
             f'{prediction.response_from_sn:.6g} {unit})', f'- {ran}']
 
 
-def _anova_section(title: str, table: AnovaTable) -> list[str]:
+def anova_section(title: str, table: AnovaTable) -> list[str]:
     rows = [[row.source, str(row.df), _number(row.seq_ss, '.5f'), _number(row.adj_ss, '.5f'),
              _number(row.adj_ms, '.5f'), _number(row.f_value, '.4f'), _number(row.p_value, '.4f'),
              _number(row.contribution_percent, '.2f')]
@@ -59,7 +59,7 @@ def _anova_section(title: str, table: AnovaTable) -> list[str]:
     rows.append(['Total', str(table.total_df), _number(table.total_ss, '.5f'), '', '', '', '',
                  '100.00'])
     lines = [f'## {title}', '', f'Model: {table.model}.', '',
-             *_markdown_table(['source', 'DF', 'Seq SS', 'Adj SS', 'Adj MS', 'F', 'P',
+             *markdown_table(['source', 'DF', 'Seq SS', 'Adj SS', 'Adj MS', 'F', 'P',
                                '% contribution'], rows)]
     return lines + (['', f'Note: {table.note}.'] if table.note else [])
 
@@ -78,17 +78,17 @@ def format_markdown_report(analysis: TaguchiAnalysis, title: str | None = None) 
          f'{analysis.level_count} levels; S/N = -10 log10(mean(y^2)) with y in {unit}. '
          f'Sums of squares are in {unit}^2.'],
         _trials_section(analysis),
-        _response_section('Response table', analysis.sn_table, analysis.level_count),
-        _response_section('Response table', analysis.mean_table, analysis.level_count),
+        response_section('Response table', analysis.sn_table, analysis.level_count),
+        response_section('Response table', analysis.mean_table, analysis.level_count),
         _optimum_section(analysis),
-        _anova_section(f'ANOVA of {analysis.response_name}, numeric covariates (as the paper)',
+        anova_section(f'ANOVA of {analysis.response_name}, numeric covariates (as the paper)',
                        analysis.numeric_anova),
-        _anova_section(f'ANOVA of {analysis.response_name}, categorical factors',
+        anova_section(f'ANOVA of {analysis.response_name}, categorical factors',
                        analysis.categorical_anova),
     ]
     if analysis.categorical_anova_pooled is not None:
         pooled = ', '.join(analysis.categorical_anova_pooled.pooled_into_error)
-        sections.append(_anova_section(
+        sections.append(anova_section(
             f'ANOVA of {analysis.response_name}, categorical factors, {pooled} pooled',
             analysis.categorical_anova_pooled))
     return '\n\n'.join('\n'.join(section) for section in sections) + '\n'
