@@ -27,15 +27,18 @@ import tempfile
 import time
 from pathlib import Path
 
-STREAMS = ('/pneu/a/state', '/pneu/b/state', '/pneu/a/valve', '/pneu/b/valve', '/clock')
+from pneu_control.contract import (CLOCK_TOPIC, SETPOINT_A_TOPIC, SETPOINT_TOPIC, STATE_A_TOPIC,
+                                   STATE_B_TOPIC, VALVE_A_TOPIC, VALVE_B_TOPIC)
+
+STREAMS = (STATE_A_TOPIC, STATE_B_TOPIC, VALVE_A_TOPIC, VALVE_B_TOPIC, CLOCK_TOPIC)
 GRAPH_RATE = 5 * 1000.0        # the graph's message rate: 5 streams at 1 kHz [msg/s]
 
 
 def _types():
     from pneu_interfaces.msg import CylinderState, ValveCommand
     from rosgraph_msgs.msg import Clock
-    return {'/pneu/a/state': CylinderState, '/pneu/b/state': CylinderState,
-            '/pneu/a/valve': ValveCommand, '/pneu/b/valve': ValveCommand, '/clock': Clock}
+    return {STATE_A_TOPIC: CylinderState, STATE_B_TOPIC: CylinderState,
+            VALVE_A_TOPIC: ValveCommand, VALVE_B_TOPIC: ValveCommand, CLOCK_TOPIC: Clock}
 
 
 def publisher(seconds: float, subscribers: int) -> None:
@@ -62,7 +65,7 @@ def publisher(seconds: float, subscribers: int) -> None:
             sec, nanosec = divmod(sent * 1_000_000, 1_000_000_000)
             for topic, pub in pubs.items():
                 message = messages[topic]
-                stamp = message.clock if topic == '/clock' else message.header.stamp
+                stamp = message.clock if topic == CLOCK_TOPIC else message.header.stamp
                 stamp.sec, stamp.nanosec = sec, nanosec
                 pub.publish(message)
             sent += 1
@@ -206,8 +209,7 @@ def load(seconds: float = 60.0) -> None:
                   f'(launch + {sent} pneu setpoint calls, {failed} of them exited non-zero '
                   'or timed out)')
             losses = getattr(contents, 'losses', None) or {}
-            for topic in ('/pneu/a/state', '/pneu/b/state', '/pneu/a/valve', '/pneu/b/valve',
-                          '/pneu/setpoint', '/pneu/a/setpoint'):
+            for topic in (*STREAMS[:4], SETPOINT_TOPIC, SETPOINT_A_TOPIC):
                 loss = losses.get(topic)
                 print(f'  {topic:<18}{counts.get(topic, 0):>8} in the bag'
                       + ('' if loss is None else f', lost {loss.lost} ({loss.method})'))

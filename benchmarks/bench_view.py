@@ -28,11 +28,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tests'))
 
+from pneu_control.contract import TWIN_TOPICS  # noqa: E402
+from pneu_twin.view.channels import TOTAL_TOPIC  # noqa: E402
+
 LOCKSTEP_S = 5.0
 REALTIME_S = 5.0
 REPEATS = 2
-ALL_TOPICS = ['/pneu/setpoint', '/pneu/a/setpoint', '/pneu/b/setpoint', '/pneu/a/state',
-              '/pneu/b/state', '/pneu/a/valve', '/pneu/b/valve', '/clock', '/pneu/view/total']
+# Every twin topic and the view's own derived channel.
+ALL_TOPICS = [topic.name for topic in TWIN_TOPICS] + [TOTAL_TOPIC]
 
 
 class ReadingClient(threading.Thread):

@@ -56,7 +56,8 @@ from rclpy.signals import SignalHandlerOptions
 
 from pneu_control.qos import SETPOINT_INPUT_QOS
 from pneu_control.runtime import StopSignals
-from pneu_twin.bag import TOPICS_BY_NAME, TWIN_TOPICS, BagWriter, OfferedQos
+from pneu_control.contract import TOPICS_BY_NAME, TWIN_TOPICS
+from pneu_twin.bag import BagWriter, OfferedQos
 from pneu_twin.bag.cdr import CLOCK, CYLINDER_STATE
 from pneu_twin.bag.delivery import StampGaps, TopicDelivery
 from pneu_twin.bag.queued_writer import QueuedWriter

@@ -13,12 +13,13 @@ import os
 
 import numpy as np
 
+from pneu_control.contract import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC,
+                                   STATE_A_TOPIC, STATE_B_TOPIC)
+
 from ..bag.errors import BagError
 from ..bag.reader import stream_topics
 from ..bag.run_reader import RUN_TOPICS, read_run, setpoint_events
 from ..bag.topic_columns import TopicData
-from ..bag.topics import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC, STATE_A_TOPIC,
-                          STATE_B_TOPIC)
 from .run_analysis import RunAnalysis, analyse_run
 from .step import DEFAULT_BAND
 from .streaming import NotStreamable, StreamingAnalysis

@@ -19,6 +19,9 @@ from typing import Any
 
 import numpy as np
 
+from pneu_control.contract import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC,
+                                   STATE_A_TOPIC, STATE_B_TOPIC)
+
 from ..run import SetpointEvents
 
 GAP_PERIODS = 5.0          # a spacing longer than this many periods is a gap
@@ -27,8 +30,8 @@ SETPOINT_TOLERANCE_M = 1e-9   # x_a + x_b vs X: float rounding of the split, far
 # step; less is receipt jitter (the recorder hears the splitter and the user by
 # different paths, and dates unstamped setpoints by receipt).
 SETPOINT_ORDER_TOLERANCE_S = 0.5
-STATE_TOPICS = ('/pneu/a/state', '/pneu/b/state')
-SETPOINT_TOPICS = ('/pneu/setpoint', '/pneu/a/setpoint', '/pneu/b/setpoint')
+STATE_TOPICS = (STATE_A_TOPIC, STATE_B_TOPIC)
+SETPOINT_TOPICS = (SETPOINT_TOPIC, SETPOINT_A_TOPIC, SETPOINT_B_TOPIC)
 
 
 def sample_period_s(t_s: np.ndarray) -> float | None:

@@ -2,7 +2,8 @@
 
 - :mod:`.cdr`: the CDR decoder/encoder of the twin's message types;
 - :mod:`.schemas`: ``ros2msg`` schemas, type hashes and QoS metadata as rosbag2 writes them;
-- :mod:`.writer`: :class:`BagWriter`, used by the recorder node;
+- :mod:`.writer`: :class:`BagWriter`, used by the recorder node (topics and types:
+  :mod:`pneu_control.contract`);
 - :mod:`.reader`: :func:`read_topics` (the twin's topics as columns), built on
   :mod:`.mcap_file` (the container, damaged files too), :mod:`.file_decoder` (records
   to topics) and :mod:`.topic_columns` (messages to columns);
@@ -13,10 +14,9 @@
 from .errors import BagError
 from .reader import BagContents, read_topics
 from .run_reader import read_run
-from .topic_columns import TopicData
 from .schemas import OfferedQos
-from .topics import TOPICS_BY_NAME, TWIN_TOPICS, TwinTopic
+from .topic_columns import TopicData
 from .writer import BagWriter
 
-__all__ = ['BagContents', 'BagError', 'BagWriter', 'OfferedQos', 'TOPICS_BY_NAME',
-           'TWIN_TOPICS', 'TopicData', 'TwinTopic', 'read_run', 'read_topics']
+__all__ = ['BagContents', 'BagError', 'BagWriter', 'OfferedQos', 'TopicData', 'read_run',
+           'read_topics']

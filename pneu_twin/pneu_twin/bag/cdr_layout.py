@@ -28,10 +28,14 @@ from functools import lru_cache
 
 import numpy as np
 
-SETPOINT = 'pneu_interfaces/msg/Setpoint'
-CYLINDER_STATE = 'pneu_interfaces/msg/CylinderState'
-VALVE_COMMAND = 'pneu_interfaces/msg/ValveCommand'
-CLOCK = 'rosgraph_msgs/msg/Clock'
+from pneu_control.contract import (CLOCK_TYPE, CYLINDER_STATE_TYPE, SETPOINT_TYPE,
+                                   VALVE_COMMAND_TYPE)
+
+# The codec's names for the contract's message types.
+SETPOINT = SETPOINT_TYPE
+CYLINDER_STATE = CYLINDER_STATE_TYPE
+VALVE_COMMAND = VALVE_COMMAND_TYPE
+CLOCK = CLOCK_TYPE
 
 # Columns decode_columns() returns per type: times as int64 [ns], the rest float64 in
 # the message's SI unit.

@@ -15,12 +15,13 @@ from pathlib import Path
 from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import CRCValidationError
 
+from pneu_control.contract import TOPICS_BY_NAME
+
 from .cdr_layout import FIELDS
 from .errors import BagError
 from .recording_info import RECORDING_METADATA, TopicLoss, decode_recording
 from .schemas import SEPARATOR, field_types
 from .topic_columns import BatchSink, TopicAccumulator
-from .topics import TOPICS_BY_NAME
 
 
 @dataclass(frozen=True)

@@ -17,12 +17,13 @@ import os
 
 import numpy as np
 
+from pneu_control.contract import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC,
+                                   STATE_A_TOPIC, STATE_B_TOPIC)
+
 from ..run import AxisSeries, Run, SetpointEvents
 from .errors import BagError
 from .reader import read_topics
 from .topic_columns import TopicData
-from .topics import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC, STATE_A_TOPIC,
-                     STATE_B_TOPIC)
 
 
 def sample_times_ns(data: TopicData) -> np.ndarray:

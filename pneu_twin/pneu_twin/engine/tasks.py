@@ -17,6 +17,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from pneu_control.contract import CONTROL_PERIOD_S
+
 TASK_SCHEMA = 2
 """Version of the task hash and the stored result layout; bump when either changes."""
 
@@ -43,7 +45,7 @@ class RunSpec:
     setpoint_m: float = 0.1
     duration_s: float = 5.0
     band: float = 0.02
-    period_s: float = 1e-3
+    period_s: float = CONTROL_PERIOD_S
 
     def key(self) -> list[Any]:
         """The run's inputs as plain data, for the task hash."""

@@ -11,12 +11,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pneu_control.contract import CONTROL_PERIOD_S
+
 from .integrator import advance
 from .layout import P1, P2, STATE_AXIS, V, X
 from .packing import initial_state, pack
 from .params import PlantParams
 
-DEFAULT_PERIOD_S = 1e-3
+DEFAULT_PERIOD_S = CONTROL_PERIOD_S   # the contract's control period [s]
 # Halving both moves the paper step's response < 0.05 mm (tests/test_model_numerics.py;
 # measured 0.006 mm at the end of issue 10's work, 0.03 mm on the stick-slip staircase
 # of paper-as-read).  Exact friction has no stiff damper, so the substep is set by
