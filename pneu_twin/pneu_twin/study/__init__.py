@@ -1,8 +1,8 @@
 """The Taguchi L9 study of the cylinder sizes, ROS-free.
 
 The design (:mod:`.l9`), the analysis (:mod:`.taguchi`, :mod:`.anova`), its results
-(:mod:`.results`), the Markdown report (:mod:`.report`), the CSV table reader
-(:mod:`.table_csv`) and the main-effects plot (:mod:`.plots`).  Nothing here imports
+(:mod:`.taguchi_results`), the Markdown report (:mod:`.taguchi_report`), the CSV table reader
+(:mod:`.table_csv`) and the main-effects plot (:mod:`.main_effects_plot`).  Nothing here imports
 ROS: ``pneu doe`` runs the trials through the graph and hands the levels and the
 measured responses to :func:`analyse_taguchi`; ``pneu taguchi`` does the same from a
 CSV table.
