@@ -39,7 +39,8 @@ def pong() -> None:
     import rclpy
     from rclpy.node import Node
 
-    from pneu_control.qos import VALVE_QOS, spin
+    from pneu_control.qos import VALVE_QOS
+    from pneu_control.spinning import spin
     from pneu_interfaces.msg import ValveCommand
     rclpy.init()
     node = Node('bench_pong')

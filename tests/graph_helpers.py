@@ -16,7 +16,9 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from pneu_control.qos import STATE_QOS, stamp_ns, state_topic
+from pneu_control.contract import state_topic
+from pneu_control.qos import STATE_QOS
+from pneu_control.stamps import stamp_ns
 from pneu_interfaces.msg import CylinderState
 from pneu_twin.launcher import Launcher, LatchedSetpoint, graph_for_params
 from pneu_twin.model.params import load_params

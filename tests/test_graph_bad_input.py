@@ -18,8 +18,9 @@ rclpy = pytest.importorskip('rclpy')
 from rclpy.duration import Duration  # noqa: E402
 
 from graph_helpers import STATE_COLUMNS, StateRecorder, run_lockstep  # noqa: E402
-from pneu_control.qos import (SETPOINT_QOS, SETPOINT_TOPIC, VALVE_QOS,  # noqa: E402
-                              axis_setpoint_topic, set_stamp, valve_topic)
+from pneu_control.contract import SETPOINT_TOPIC, axis_setpoint_topic, valve_topic  # noqa: E402
+from pneu_control.qos import SETPOINT_QOS, VALVE_QOS  # noqa: E402
+from pneu_control.stamps import set_stamp  # noqa: E402
 from pneu_interfaces.msg import Setpoint, ValveCommand  # noqa: E402
 from pneu_twin.launcher import Launcher, NodeSpec  # noqa: E402
 from pneu_twin.model.closed_loop import StepScenario, simulate  # noqa: E402

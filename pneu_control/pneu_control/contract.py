@@ -79,6 +79,10 @@ def valve_topic(axis: str) -> str:
     return f'{_NAMESPACE}/{_check_axis(axis)}/valve'
 
 
+# The live view's derived sample (X = x_a + x_b, the applied setpoint): a Foxglove
+# channel of the view's server (JSON), never a DDS topic.
+VIEW_TOTAL_TOPIC = f'{_NAMESPACE}/view/total'
+
 SETPOINT_A_TOPIC, SETPOINT_B_TOPIC = (axis_setpoint_topic(axis) for axis in AXES)
 STATE_A_TOPIC, STATE_B_TOPIC = (state_topic(axis) for axis in AXES)
 VALVE_A_TOPIC, VALVE_B_TOPIC = (valve_topic(axis) for axis in AXES)

@@ -4,7 +4,8 @@ Subscribes ``/pneu/<axis>/setpoint`` (latched) and ``/pneu/<axis>/state``; for e
 state it publishes ``/pneu/<axis>/valve`` with the state's stamp echoed in
 ``state_stamp`` (and as ``header.stamp``: the command applies from that instant), so
 the plant can run lock-step.  The law is :class:`pneu_control.logic.PController`,
-the one the offline simulation uses.  QoS: :mod:`pneu_control.qos`.
+the one the offline simulation uses.  Topics and QoS: :mod:`pneu_control.contract`;
+parameters: :data:`PARAMETERS`.
 
 Before a setpoint has arrived it commands 5 V (spool centred, hold).  With
 ``wait_for_setpoint:=true`` it instead does not answer states until it has one: a
@@ -22,28 +23,26 @@ from __future__ import annotations
 import sys
 from typing import Any
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
-from rclpy.qos_overriding_options import QoSOverridingOptions
 
+from pneu_control.contract import GAIN_V_PER_M, axis_setpoint_topic, state_topic, valve_topic
 from pneu_control.graph_guard import RunTracker, attach_guard
-from pneu_control.logic import VALVE_CENTRE_V, PController
-from pneu_control.qos import (SETPOINT_QOS, STATE_QOS, VALVE_QOS, axis_setpoint_topic,
-                              state_topic, valve_topic)
+from pneu_control.logic import GAIN_RANGE, VALVE_CENTRE_V, PController
+from pneu_control.node_parameters import declare
+from pneu_control.parameters import ParamSpec
+from pneu_control.qos import SETPOINT_QOS, STATE_QOS, VALVE_QOS, overridable
 from pneu_control.runtime import run_node
 from pneu_interfaces.msg import CylinderState, Setpoint, ValveCommand
 
-
-def _check_axis(value) -> str | None:
-    return None if value in ('a', 'b') else f"axis = {value!r} must be 'a' or 'b'"
-
-
-def _check_gain(value) -> str | None:
-    try:
-        PController(float(value))
-    except (TypeError, ValueError) as error:
-        return f'gain_v_per_m: {error}'
-    return None
+PARAMETERS = (
+    ParamSpec('axis', str, 'a', "which cylinder this controller drives: 'a' (coarse) or "
+              "'b' (fine)", choices=('a', 'b'), constraints="'a' or 'b'"),
+    ParamSpec('gain_v_per_m', float, GAIN_V_PER_M, 'proportional gain [V/m]: voltage = '
+              'clip(5 + gain * (setpoint - position), 0, 10)', range=GAIN_RANGE,
+              read_only=False),
+    ParamSpec('wait_for_setpoint', bool, False, 'do not answer states before a setpoint has '
+              'arrived (lock-step scenarios); false: command 5 V (hold) until then'),
+)
 
 
 class ControllerNode(Node):
@@ -53,35 +52,21 @@ class ControllerNode(Node):
         """:param kwargs: passed to ``rclpy.node.Node`` (a composed graph gives ``context``,
             ``cli_args`` with the node's name and parameters)."""
         super().__init__('pneu_controller', **kwargs)
-        # registered before the declarations, so start-up values are checked too
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.declare_parameter('axis', 'a', ParameterDescriptor(
-            description="which cylinder this controller drives: 'a' (coarse) or 'b' (fine)",
-            additional_constraints="'a' or 'b'", read_only=True))
-        self.declare_parameter('gain_v_per_m', 10.0, ParameterDescriptor(
-            description='proportional gain [V/m]: voltage = clip(5 + gain * (setpoint - '
-                        'position), 0, 10)',
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e6)],
-            additional_constraints='> 0'))
-        self.declare_parameter('wait_for_setpoint', False, ParameterDescriptor(
-            description='do not answer states before a setpoint has arrived (lock-step '
-                        'scenarios); false: command 5 V (hold) until then',
-            read_only=True))
-        self.axis = self.get_parameter('axis').value
-        self._controller = PController(self.get_parameter('gain_v_per_m').value)
-        self._wait = self.get_parameter('wait_for_setpoint').value
+        values = declare(self, PARAMETERS, on_change=self._on_change)
+        self.axis = values['axis']
+        self._controller = PController(values['gain_v_per_m'])
+        self._wait = values['wait_for_setpoint']
         self._setpoint_m: float | None = None
         self._waiting_logged = False
         self._command = ValveCommand()
         # QoS overrides (`-p qos_overrides./pneu/a/state.subscription.reliability:=best_effort`)
         # let the controller meet a real rig whose transducers publish best effort
-        overridable = QoSOverridingOptions.with_default_policies()
         self._valve_pub = self.create_publisher(ValveCommand, valve_topic(self.axis), VALVE_QOS,
-                                                qos_overriding_options=overridable)
+                                                qos_overriding_options=overridable())
         self.create_subscription(Setpoint, axis_setpoint_topic(self.axis), self._on_setpoint,
                                  SETPOINT_QOS)
         self.create_subscription(CylinderState, state_topic(self.axis), self._on_state,
-                                 STATE_QOS, qos_overriding_options=overridable)
+                                 STATE_QOS, qos_overriding_options=overridable())
         self._runs = RunTracker()
         self.guard = attach_guard(self, f'controller {self.axis}',
                                   (valve_topic(self.axis), state_topic(self.axis)))
@@ -90,18 +75,11 @@ class ControllerNode(Node):
             + ('waiting for a setpoint before answering' if self._wait
                else 'holding 5 V until a setpoint arrives'))
 
-    def _on_set_parameters(self, params) -> SetParametersResult:
-        checks = {'axis': _check_axis, 'gain_v_per_m': _check_gain}
-        for param in params:
-            check = checks.get(param.name)
-            reason = check(param.value) if check else None
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
-        for param in params:
-            if param.name == 'gain_v_per_m' and hasattr(self, '_controller'):
-                self._controller = PController(float(param.value))
-                self.get_logger().info(f'gain_v_per_m = {param.value} V/m')
-        return SetParametersResult(successful=True)
+    def _on_change(self, name: str, value) -> None:
+        """An accepted change after start-up (only the gain is writable)."""
+        if name == 'gain_v_per_m':
+            self._controller = PController(float(value))
+            self.get_logger().info(f'gain_v_per_m = {value} V/m')
 
     def _on_setpoint(self, msg: Setpoint) -> None:
         self._setpoint_m = msg.position

@@ -34,6 +34,9 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
+from pneu_control.contract import AXES, axis_setpoint_topic, state_topic, valve_topic
+from pneu_control.parameters import ParamSpec
+
 # Exit status of a node that stopped because another twin shares its domain.
 CONFLICT_EXIT = 3
 # How often a node looks at the graph [s].
@@ -207,17 +210,20 @@ class GraphGuard:
                 'stop it or give each twin its own ROS_DOMAIN_ID')
 
 
+CHECK_GRAPH = ParamSpec(
+    'check_graph', bool, True, "stop (exit status 3) when another node publishes this node's "
+    'twin topics on the ROS domain (a second twin); false only for tests that inject messages')
+
+
 def attach_guard(node, role: str, topics: Iterable[str]) -> GraphGuard | None:
-    """Declare the node's ``check_graph`` parameter and, when true, start its guard.
+    """Declare the node's ``check_graph`` parameter (:data:`CHECK_GRAPH`) and, when true,
+    start its guard.
 
     One call for a node to opt in (the splitter and the controllers use it); the
     node's ``main`` then goes through :func:`pneu_control.runtime.run_node`.
     """
-    from rcl_interfaces.msg import ParameterDescriptor
-    check = node.declare_parameter('check_graph', True, ParameterDescriptor(
-        description='stop (exit status 3) when another node publishes this node\'s twin '
-                    'topics on the ROS domain (a second twin); false only for tests that '
-                    'inject messages', read_only=True)).value
+    from pneu_control.node_parameters import declare
+    check = declare(node, (CHECK_GRAPH,))['check_graph']
     return GraphGuard(node, role, topics) if check else None
 
 
@@ -227,7 +233,6 @@ def _qualified(namespace: str, name: str) -> str:
 
 def twin_publisher_topics() -> tuple[str, ...]:
     """Topics only a twin's own nodes publish (a publisher there means a twin node)."""
-    from pneu_control.qos import AXES, axis_setpoint_topic, state_topic, valve_topic
     return tuple(f(axis) for f in (state_topic, valve_topic, axis_setpoint_topic) for axis in AXES)
 
 

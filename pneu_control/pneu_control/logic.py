@@ -6,8 +6,10 @@ commands.  No numpy, no ROS: plain floats.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+
+from pneu_control.contract import GAIN_V_PER_M, SPLIT_RATIO_A, STROKE_A_M, STROKE_B_M
+from pneu_control.parameters import Range
 
 VALVE_MIN_V = 0.0
 VALVE_MAX_V = 10.0
@@ -25,12 +27,11 @@ def p_law_voltage(gain_v_per_m: float, setpoint_m: float, position_m: float) -> 
                VALVE_MAX_V)
 
 
-def _require_finite(name: str, value: float, low: float, high: float,
-                    low_open: bool = False) -> None:
-    ok = math.isfinite(value) and (value > low if low_open else value >= low) and value <= high
-    if not ok:
-        bracket = '(' if low_open else '['
-        raise ValueError(f'{name} = {value!r} is outside the allowed range {bracket}{low}, {high}]')
+# Each rule once: the nodes' parameter tables, the plant parameter sets and these
+# cores check these ranges (pneu_control.parameters).
+GAIN_RANGE = Range(0.0, 1e6, low_open=True)        # P gain [V/m]
+SPLIT_RATIO_RANGE = Range(0, 1, low_open=True, high_open=True)   # share of a move for A
+STROKE_RANGE = Range(0.0, 10.0, low_open=True)     # cylinder stroke [m]
 
 
 @dataclass(frozen=True)
@@ -40,13 +41,12 @@ class PController:
     ``voltage = clip(5 V + gain * (setpoint - position), 0 V, 10 V)``: a positive error
     opens the cap side to supply (extend).
 
-    :param gain_v_per_m: proportional gain [V/m] (paper: 10, unit reconstructed), > 0.
+    :param gain_v_per_m: proportional gain [V/m] (paper: 10, unit reconstructed), in
+        :data:`GAIN_RANGE`: checked where it comes from (the controller node's
+        parameter, the plant parameter set), not here.
     """
 
-    gain_v_per_m: float = 10.0
-
-    def __post_init__(self) -> None:
-        _require_finite('gain_v_per_m', self.gain_v_per_m, 0.0, 1e6, low_open=True)
+    gain_v_per_m: float = GAIN_V_PER_M
 
     def voltage(self, setpoint_m: float, position_m: float) -> float:
         """Valve coil command [V] for a setpoint and a measured position [m]."""
@@ -57,21 +57,23 @@ class PController:
 class SetpointSplitter:
     """Splits a total setpoint X between cylinder A (coarse) and B (fine).
 
-    :param ratio_a: share of the move given to cylinder A, in (0, 1) (paper: 0.9).
-    :param stroke_a_m: stroke of cylinder A [m], > 0.
-    :param stroke_b_m: stroke of cylinder B [m], > 0.
+    Checked here, because it is used without a node too (the offline closed loop,
+    ``pneu setpoint``, the view).
+
+    :param ratio_a: share of the move given to cylinder A, in :data:`SPLIT_RATIO_RANGE`
+        (paper: 0.9).
+    :param stroke_a_m: stroke of cylinder A [m], in :data:`STROKE_RANGE`.
+    :param stroke_b_m: stroke of cylinder B [m], in :data:`STROKE_RANGE`.
     """
 
-    ratio_a: float = 0.9
-    stroke_a_m: float = 0.3
-    stroke_b_m: float = 0.2
+    ratio_a: float = SPLIT_RATIO_A
+    stroke_a_m: float = STROKE_A_M
+    stroke_b_m: float = STROKE_B_M
 
     def __post_init__(self) -> None:
-        _require_finite('ratio_a', self.ratio_a, 0.0, 1.0, low_open=True)
-        if self.ratio_a >= 1.0:
-            raise ValueError(f'ratio_a = {self.ratio_a!r} is outside the allowed range (0, 1)')
-        _require_finite('stroke_a_m', self.stroke_a_m, 0.0, 100.0, low_open=True)
-        _require_finite('stroke_b_m', self.stroke_b_m, 0.0, 100.0, low_open=True)
+        SPLIT_RATIO_RANGE.check('ratio_a', self.ratio_a)
+        STROKE_RANGE.check('stroke_a_m', self.stroke_a_m)
+        STROKE_RANGE.check('stroke_b_m', self.stroke_b_m)
 
     @property
     def max_setpoint_m(self) -> float:
@@ -83,7 +85,7 @@ class SetpointSplitter:
 
         :raises ValueError: naming the field and the allowed range.
         """
-        _require_finite('setpoint position', setpoint_m, 0.0, self.max_setpoint_m)
+        Range(0.0, self.max_setpoint_m).check('setpoint position', setpoint_m)
 
     def split(self, setpoint_m: float) -> tuple[float, float]:
         """(setpoint of A, setpoint of B) [m] for a total setpoint [m]; validated first."""

@@ -41,11 +41,12 @@ from typing import Any
 import rclpy
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from pneu_control.graph_guard import CONFLICT_EXIT
-from pneu_control.qos import spin
+from pneu_control.spinning import spin_executor
 
 
 # A clean stop takes well under a second even on a loaded 2-core machine; the launcher
@@ -106,7 +107,13 @@ class StopWatchdog:
         faulthandler.dump_traceback(file=sys.__stderr__, all_threads=True)
         os._exit(STOP_HUNG_EXIT)
 
+    @property
+    def armed(self) -> bool:
+        return self._armed
+
     def close(self) -> None:
+        """Stop watching (the signal wake-up fd is restored).  Only for a watchdog that
+        was never armed: once a stop has begun it guards the process to its end."""
         signal.set_wakeup_fd(self._previous_fd)
         self._write.close()
         self._read.close()
@@ -159,9 +166,14 @@ class StopSignals:
             self._watchdog.arm()
 
     def restore(self) -> None:
-        """Put the previous handlers back; the watchdog stays armed until the process ends."""
+        """Put the previous handlers back.  An armed watchdog stays armed until the process
+        ends (a hang may still come, e.g. in rclpy's exit handlers); one that never was
+        (the node did not start, or nothing stopped it) is closed."""
         for signum, handler in self._previous.items():
             signal.signal(signum, handler)
+        if self._watchdog is not None and not self._watchdog.armed:
+            self._watchdog.close()
+            self._watchdog = None
 
 
 class AnyDone:
@@ -174,34 +186,78 @@ class AnyDone:
         return any(t.done() for t in self._things)
 
 
-def init(args: Sequence[str] | None = None, name: str | None = None) -> StopSignals:
+class StartupError(Exception):
+    """A node cannot start with its parameters (printed as one line, exit status 1)."""
+
+
+def init(args: Sequence[str] | None = None, name: str | None = None,
+         second_raises: bool = True) -> StopSignals:
     """``rclpy.init`` without rclpy's signal handlers; returns this process's stop request.
 
     :param name: the node's name: arms a :class:`StopWatchdog` for its stop.
+    :param second_raises: see :class:`StopSignals`.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    return StopSignals(name)
+    return StopSignals(name, second_raises=second_raises)
+
+
+def run(name: str, make_node: Callable[[], Node], args: Sequence[str] | None = None, *,
+        second_raises: bool = True,
+        raise_startup_errors: bool = False) -> tuple[int, Node | None]:
+    """Run one node in this process until it is done, a stop signal or shutdown.
+
+    The ros2/examples (jazzy) main: ``rclpy.init``, build the node, spin, catch
+    ``KeyboardInterrupt`` and ``ExternalShutdownException``, destroy the node,
+    ``try_shutdown``; with :class:`StopSignals` for the signals and the node's
+    optional parts:
+
+    - ``node.guard`` (a :class:`~pneu_control.graph_guard.GraphGuard`): its ``failed``
+      ends the spin, and a conflict gives :data:`~pneu_control.graph_guard.CONFLICT_EXIT`;
+    - ``node.done`` (anything with ``done()``): the node's own end (the plant's duration);
+    - ``node.end_run(executor, stop)``: after the spin, before the node is destroyed
+      (the plant flushes its last states, the recorder takes its backlog);
+    - ``node.last_words()``: a line printed to stderr before the node is destroyed,
+      however the run ended (the plant's summary).
+
+    :param second_raises: a second stop signal raises KeyboardInterrupt (else it is only
+        counted: the recorder's drain looks at :attr:`StopSignals.count`).
+    :param raise_startup_errors: a node that cannot start raises (for a caller that
+        reports it itself) instead of being printed as ``<name>: error: ...``.
+    :returns: (exit status, the node, or None when it failed to start).
+    """
+    stop = init(args, name, second_raises=second_raises)
+    try:
+        node = make_node()
+    except BaseException as error:
+        stop.restore()
+        rclpy.try_shutdown()
+        if raise_startup_errors or not isinstance(
+                error, (InvalidParameterValueException, StartupError)):
+            raise
+        print(f'{name}: error: {error}', file=sys.stderr)
+        return 1, None
+    guard = getattr(node, 'guard', None)
+    executor = EventsExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        spin_executor(executor, node.context,
+                      AnyDone(stop, getattr(node, 'done', None), guard and guard.failed))
+        if hasattr(node, 'end_run'):
+            node.end_run(executor, stop)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if hasattr(node, 'last_words'):
+            print(node.last_words(), file=sys.stderr, flush=True)
+        stop.cleanup_started()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+        stop.restore()
+    return (CONFLICT_EXIT if guard is not None and guard.conflict else 0), node
 
 
 def run_node(name: str, make_node: Callable[[], Node],
              args: Sequence[str] | None = None) -> int:
-    """Run one node until a stop signal or shutdown; returns the process exit status."""
-    stop = init(args, name)
-    try:
-        node = make_node()
-    except InvalidParameterValueException as error:
-        print(f'{name}: error: {error}', file=sys.stderr)
-        stop.restore()
-        rclpy.try_shutdown()
-        return 1
-    guard = getattr(node, 'guard', None)
-    try:
-        spin(node, until=AnyDone(stop, None if guard is None else guard.failed))
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        stop.cleanup_started()
-        node.destroy_node()
-        rclpy.try_shutdown()
-        stop.restore()
-    return CONFLICT_EXIT if guard is not None and guard.conflict else 0
+    """Every twin node's ``main()``: :func:`run`, returning the process exit status."""
+    return run(name, make_node, args)[0]

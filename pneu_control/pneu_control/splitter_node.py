@@ -1,7 +1,7 @@
 """Splitter node: the total setpoint X into the two cylinder setpoints (``ros2 run pneu_control splitter``).
 
 Subscribes ``/pneu/setpoint`` (latched publishers and any other QoS: see
-:mod:`pneu_control.qos`); for a valid X publishes ``/pneu/a/setpoint`` =
+:mod:`pneu_control.contract`); for a valid X publishes ``/pneu/a/setpoint`` =
 ratio_a * X and ``/pneu/b/setpoint`` = (1 - ratio_a) * X, latched (transient_local,
 depth 1) so a controller that starts later gets the current setpoints.  The split
 and its checks are :class:`pneu_control.logic.SetpointSplitter`, the ones the
@@ -9,10 +9,11 @@ offline simulation uses.  A setpoint that is not finite, negative or beyond reac
 (min(stroke_a / ratio_a, stroke_b / (1 - ratio_a))) is refused with a log naming
 the range; the previous setpoints stay.
 
-Parameters ``ratio_a``, ``stroke_a_m``, ``stroke_b_m`` default to the 'paper' preset
-(0.9, 0.3 m, 0.2 m).  They are parameters rather than a preset name because
-``pneu_control`` does not depend on ``pneu_twin`` (where the presets live); ``pneu
-launch`` passes the values of the preset it runs.  The outgoing header stamp is the
+Parameters (:data:`PARAMETERS`) ``ratio_a``, ``stroke_a_m``, ``stroke_b_m`` default to
+the twin's (:mod:`pneu_control.contract`: 0.9, 0.3 m, 0.2 m, the 'paper' preset's).
+They are parameters rather than a preset name because ``pneu_control`` does not
+depend on ``pneu_twin`` (where the presets live); ``pneu launch`` passes the values
+of the preset it runs.  The outgoing header stamp is the
 incoming one (the publisher's time of issue), or this node's clock when it is zero:
 echoing the stamp is the splitter's acknowledgement, which ``pneu setpoint`` waits for.
 """
@@ -21,17 +22,27 @@ from __future__ import annotations
 import sys
 from typing import Any
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 
+from pneu_control.contract import (AXES, SETPOINT_TOPIC, SPLIT_RATIO_A, STROKE_A_M, STROKE_B_M,
+                                   axis_setpoint_topic)
 from pneu_control.graph_guard import attach_guard
-from pneu_control.logic import SetpointSplitter
-from pneu_control.sample_copies import SampleCopies
-from pneu_control.qos import SETPOINT_INPUT_QOS, SETPOINT_QOS, SETPOINT_TOPIC, axis_setpoint_topic
+from pneu_control.logic import SPLIT_RATIO_RANGE, STROKE_RANGE, SetpointSplitter
+from pneu_control.node_parameters import declare
+from pneu_control.parameters import ParamSpec
+from pneu_control.qos import SETPOINT_INPUT_QOS, SETPOINT_QOS
 from pneu_control.runtime import run_node
+from pneu_control.sample_copies import SampleCopies
 from pneu_interfaces.msg import Setpoint
 
-DEFAULTS = {'ratio_a': 0.9, 'stroke_a_m': 0.3, 'stroke_b_m': 0.2}
+PARAMETERS = (
+    ParamSpec('ratio_a', float, SPLIT_RATIO_A, 'share of a move given to cylinder A',
+              range=SPLIT_RATIO_RANGE),
+    ParamSpec('stroke_a_m', float, STROKE_A_M, 'stroke of cylinder A [m] (bounds its setpoint)',
+              range=STROKE_RANGE),
+    ParamSpec('stroke_b_m', float, STROKE_B_M, 'stroke of cylinder B [m] (bounds its setpoint)',
+              range=STROKE_RANGE),
+)
 
 
 class SplitterNode(Node):
@@ -41,44 +52,21 @@ class SplitterNode(Node):
         """:param kwargs: passed to ``rclpy.node.Node`` (a composed graph gives ``context``,
             ``cli_args`` with the node's name and parameters)."""
         super().__init__('pneu_splitter', **kwargs)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.declare_parameter('ratio_a', DEFAULTS['ratio_a'], ParameterDescriptor(
-            description='share of a move given to cylinder A', additional_constraints='in (0, 1)',
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1.0)],
-            read_only=True))
-        for name, what in (('stroke_a_m', 'A'), ('stroke_b_m', 'B')):
-            self.declare_parameter(name, DEFAULTS[name], ParameterDescriptor(
-                description=f'stroke of cylinder {what} [m] (bounds its setpoint)',
-                additional_constraints='> 0',
-                floating_point_range=[FloatingPointRange(from_value=0.0, to_value=100.0)],
-                read_only=True))
-        self._splitter = SetpointSplitter(*(self.get_parameter(n).value for n in DEFAULTS))
+        values = declare(self, PARAMETERS)
+        self._splitter = SetpointSplitter(values['ratio_a'], values['stroke_a_m'],
+                                          values['stroke_b_m'])
         self._current: float | None = None
         self._copies = SampleCopies()
         self._pubs = {axis: self.create_publisher(Setpoint, axis_setpoint_topic(axis),
-                                                  SETPOINT_QOS) for axis in ('a', 'b')}
+                                                  SETPOINT_QOS) for axis in AXES}
         # latched publishers (pneu setpoint) and any other (ROS defaults, best effort)
         for route, qos in enumerate(SETPOINT_INPUT_QOS):
             self.create_subscription(Setpoint, SETPOINT_TOPIC,
                                      lambda msg, r=route: self._on_setpoint(msg, r), qos)
         # one twin per domain: a second splitter is a rival (pneu_control.graph_guard)
-        self.guard = attach_guard(self, 'splitter', [axis_setpoint_topic(a) for a in ('a', 'b')])
+        self.guard = attach_guard(self, 'splitter', [axis_setpoint_topic(a) for a in AXES])
         self.get_logger().info(
             f'ratio_a {self._splitter.ratio_a}, reach [0, {self._splitter.max_setpoint_m:.6g}] m')
-
-    def _on_set_parameters(self, params) -> SetParametersResult:
-        values = dict(DEFAULTS)
-        for name in DEFAULTS:
-            if self.has_parameter(name):
-                values[name] = self.get_parameter(name).value
-        for param in params:
-            if param.name in values:
-                values[param.name] = param.value
-        try:
-            SetpointSplitter(*(float(values[n]) for n in DEFAULTS))
-        except (TypeError, ValueError) as error:
-            return SetParametersResult(successful=False, reason=str(error))
-        return SetParametersResult(successful=True)
 
     def _on_setpoint(self, msg: Setpoint, route: int) -> None:
         # a latched reliable publisher reaches several subscriptions: take its sample once
@@ -96,7 +84,7 @@ class SplitterNode(Node):
         stamp = msg.header.stamp
         if stamp.sec == 0 and stamp.nanosec == 0:
             stamp = self.get_clock().now().to_msg()
-        for axis, value in (('a', x_a), ('b', x_b)):
+        for axis, value in zip(AXES, (x_a, x_b)):
             out = Setpoint()
             out.header.stamp = stamp
             out.header.frame_id = msg.header.frame_id

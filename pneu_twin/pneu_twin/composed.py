@@ -195,7 +195,7 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
     from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
 
-    from pneu_control.qos import spin_executor
+    from pneu_control.spinning import spin_executor
     from pneu_control.runtime import StopSignals
     from pneu_twin.recorder_node import RecordingFailed, drain
     from pneu_twin.setpoint_client import LatchedSetpoint

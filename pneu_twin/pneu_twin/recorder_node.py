@@ -5,13 +5,12 @@ run.mcap``).  Thin: it subscribes, stamps, counts and queues the bytes; a thread
 (:class:`~pneu_twin.bag.queued_writer.QueuedWriter`) writes them with
 :class:`~pneu_twin.bag.BagWriter`, which knows the file format.
 
-- Keeping up (the graph sends ~5,000 msg/s): raw subscriptions (``raw=True``: the
-  CDR bytes go to the file as received, never deserialized), and each callback takes
-  every sample already waiting on its subscription (``take_message`` in a loop, up to
-  :data:`TAKE_BATCH`) instead of one per executor round: the SingleThreadedExecutor
-  rebuilds its wait set for every callback, which alone capped a recorder at about
-  1,300 msg/s on a loaded core.  Writing (compression, file I/O) is the writer
-  thread's, so the executor only queues.  ``benchmarks/bench_recorder.py`` measures it.
+- Keeping up (the graph sends ~5,000 msg/s): raw taps (:mod:`pneu_twin.raw_taps`: the
+  CDR bytes go to the file as received, never deserialized), emptied every
+  :data:`TAKE_PERIOD_S` by a steady timer (``take_message`` in a loop, up to
+  :data:`TAKE_BATCH` per subscription and tick) instead of one executor round per
+  message.  Writing (compression, file I/O) is the writer thread's, so the executor
+  only queues.  ``benchmarks/bench_recorder.py`` measures it.
 - ``log_time`` = the node clock when the message is taken (follows ``/clock`` when
   ``use_sim_time`` is set), ``publish_time`` = the publisher's source timestamp, as
   rosbag2 records them.
@@ -34,49 +33,56 @@ run.mcap``).  Thin: it subscribes, stamps, counts and queues the bytes; a thread
   context), then writes the file's summary and footer, so the file is complete.  A
   second signal skips the backlog.  Against SIGKILL the chunk in progress is flushed
   every ``flush_period_s`` (steady clock, 0.5 s by default), so a killed recording is
-  readable up to its last flush.  A write that fails (disk full) stops the recording
+  readable up to its last flush.  Parameters: :data:`PARAMETERS`.  A write that fails (disk full) stops the recording
   with one line and a non-zero status; the file stays readable up to its last chunk.
 """
 from __future__ import annotations
 
-import functools
-import importlib
 import time
 from collections.abc import Sequence
 from datetime import datetime
 from typing import Any
 
-import rclpy
-from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidParameterValueException
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
+from rclpy.qos import QoSProfile
 
-from pneu_control.qos import SETPOINT_INPUT_QOS
-from pneu_control.runtime import StopSignals
-from pneu_twin.bag import TOPICS_BY_NAME, TWIN_TOPICS, BagWriter, OfferedQos
-from pneu_twin.bag.cdr import CLOCK, CYLINDER_STATE
+from pneu_control.contract import (CLOCK_TYPE, CYLINDER_STATE_TYPE, STATE_QOS, TOPICS_BY_NAME,
+                                   TWIN_TOPICS)
+from pneu_control.node_parameters import declare
+from pneu_control.parameters import ParamSpec, Range
+from pneu_control.qos import SETPOINT_INPUT_QOS, profile
+from pneu_control.runtime import StartupError, StopSignals, run
+from pneu_control.stamps import raw_stamp_ns
+from pneu_twin.bag import BagWriter, OfferedQos
 from pneu_twin.bag.delivery import StampGaps, TopicDelivery
 from pneu_twin.bag.queued_writer import QueuedWriter
 from pneu_twin.bag.recording_info import TopicLoss
+from pneu_twin.recording_report import format_counts
+from pneu_twin.bag.writer import COMPRESSIONS
+from pneu_twin.raw_taps import take_waiting, tap, taps_node
 
-STREAM_DEPTH = 10_000
-TAKE_BATCH = 1000        # samples taken per callback at most, so every topic gets its turn
+TAKE_PERIOD_S = 0.01     # how often the taps are emptied [s, steady clock]
+TAKE_BATCH = 1000        # samples taken per subscription and tick at most, so every topic gets its turn
 DEFAULT_FLUSH_PERIOD_S = 0.5
 GRAPH_CHECK_PERIOD_S = 0.5   # how often publisher counts are looked at [s]
-SPIN_PERIOD_S = 0.1      # longest wait before a stop request is noticed [s]
 DRAIN_QUIET_S = 0.2      # no message for this long: the backlog is taken [s]
 DRAIN_LATE_S = 0.2       # received this long after the stop: past the backlog [s]
 DRAIN_MAX_S = 30.0       # never drain longer than this [s]
-PERIODIC_TYPES = (CYLINDER_STATE, CLOCK)   # one sample per period: stamps checkable
+PERIODIC_TYPES = (CYLINDER_STATE_TYPE, CLOCK_TYPE)   # one sample per period: stamps checkable
 
-
-def message_class(msgtype: str) -> type:
-    """The generated Python class of ``pkg/msg/Type``."""
-    package, _, name = msgtype.split('/')
-    return getattr(importlib.import_module(f'{package}.msg'), name)
+PARAMETERS = (
+    ParamSpec('output', str, '', 'file to create; empty: pneu_<date>_<time>.mcap'),
+    ParamSpec('topics', list, [t.name for t in TWIN_TOPICS], 'twin topics to record'),
+    ParamSpec('compression', str, 'zstd', 'chunk compression', choices=tuple(COMPRESSIONS)),
+    ParamSpec('flush_period_s', float, DEFAULT_FLUSH_PERIOD_S, 'longest time between two '
+              'flushed chunks [s, steady clock]: what a SIGKILL can lose',
+              range=Range(0.0, None, low_open=True)),
+    ParamSpec('overwrite', bool, False, 'replace the output file if it exists'),
+)
 
 
 def subscription_qos(latched: bool) -> tuple[QoSProfile, ...]:
@@ -84,9 +90,7 @@ def subscription_qos(latched: bool) -> tuple[QoSProfile, ...]:
     module docstring for why)."""
     if latched:     # the splitter's three, so the bag holds what the splitter could take
         return SETPOINT_INPUT_QOS
-    return (QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE),)
+    return (profile(STATE_QOS),)    # reliable, volatile, the streams' depth
 
 
 def offered_qos(profile: QoSProfile) -> OfferedQos:
@@ -105,34 +109,21 @@ def default_output() -> str:
     return datetime.now().strftime('pneu_%Y%m%d_%H%M%S.mcap')
 
 
-def _stamp_ns(data: bytes) -> int:
-    """``header.stamp`` (or ``Clock.clock``) of a raw message: the first 8 bytes after
-    the CDR encapsulation header, little- or big-endian as it says."""
-    order = 'little' if data[1] & 1 else 'big'
-    sec = int.from_bytes(data[4:8], order, signed=True)
-    return sec * 1_000_000_000 + int.from_bytes(data[8:12], order)
-
-
 class Recorder(Node):
     """Records the twin's topics to one MCAP file.
 
-    Parameters: ``output`` (file to create; default ``pneu_<date>_<time>.mcap``),
-    ``topics`` (default: every twin topic), ``compression`` (``zstd``, ``lz4``,
-    ``none``), ``flush_period_s`` (SIGKILL safety, [s]), ``overwrite`` (bool).
+    Parameters: :data:`PARAMETERS`.
     """
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('pneu_recorder', **kwargs)
-        output = self.declare_parameter('output', '').value or default_output()
-        topics = list(self.declare_parameter('topics', [t.name for t in TWIN_TOPICS]).value)
-        compression = self.declare_parameter('compression', 'zstd').value
-        flush_period_s = float(self.declare_parameter('flush_period_s',
-                                                      DEFAULT_FLUSH_PERIOD_S).value)
-        overwrite = bool(self.declare_parameter('overwrite', False).value)
+        values = declare(self, PARAMETERS)
+        output = values['output'] or default_output()
+        topics = list(values['topics'])
         unknown = [t for t in topics if t not in TOPICS_BY_NAME]
         if unknown:
-            raise ValueError(f'not twin topics: {", ".join(unknown)} '
-                             f'(known: {", ".join(TOPICS_BY_NAME)})')
+            raise StartupError(f'not twin topics: {", ".join(unknown)} '
+                               f'(known: {", ".join(TOPICS_BY_NAME)})')
         self.topics: tuple[str, ...] = tuple(topics)
         self.delivery = {t: TopicDelivery(dedup=TOPICS_BY_NAME[t].latched) for t in topics}
         self.stamp_gaps = {t: StampGaps() for t in topics
@@ -141,44 +132,29 @@ class Recorder(Node):
         self.last_received_ns = 0      # DDS receive time of the last one [ns, wall clock]
         self._registered: set[str] = set()
         self._clock = self.get_clock()
-        self.writer = QueuedWriter(BagWriter(output, compression=compression,
-                                             overwrite=overwrite), flush_period_s)
-        self._topic_subscriptions = [sub for topic in topics for sub in self._subscribe(topic)]
-        self._graph_timer = self.create_timer(GRAPH_CHECK_PERIOD_S, self._check_publishers)
+        self.writer = QueuedWriter(BagWriter(output, compression=values['compression'],
+                                             overwrite=values['overwrite']),
+                                   float(values['flush_period_s']))
+        self._taps_node = taps_node(self, 'pneu_recorder_taps')
+        self._taps = [(topic, sub) for topic in topics
+                      for sub in tap(self._taps_node, topic,
+                                     subscription_qos(TOPICS_BY_NAME[topic].latched))]
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._take_timer = self.create_timer(TAKE_PERIOD_S, self.take_all, clock=steady)
+        self._graph_timer = self.create_timer(GRAPH_CHECK_PERIOD_S, self._check_publishers,
+                                              clock=steady)
+        self.done = _WriteFailed(self.writer)
         self.get_logger().info(f'recording {len(topics)} topics to {output}')
 
     @property
     def path(self):
         return self.writer.writer.path
 
-    def _subscribe(self, topic: str) -> list:
-        twin = TOPICS_BY_NAME[topic]
-        profiles = subscription_qos(twin.latched)
-        # With several subscriptions a publisher matches only some of them: that is the
-        # point, so rclpy's "incompatible QoS" warning is not shown for these.
-        quiet = SubscriptionEventCallbacks(incompatible_qos=lambda _event: None) \
-            if len(profiles) > 1 else None
-        subscriptions = []
-        for profile in profiles:
-            box: list = []
-            callback = functools.partial(self._on_message, topic, box)
-            sub = self.create_subscription(message_class(twin.msgtype), topic, callback,
-                                           profile, raw=True, event_callbacks=quiet)
-            box.append(sub)
-            subscriptions.append(sub)
-        return subscriptions
-
-    def _on_message(self, topic: str, box: list, data: bytes, info: dict[str, int]) -> None:
-        """Take this sample and every one already waiting on the same subscription."""
-        self._take(topic, data, info)
-        subscription = box[0]
-        handle = subscription.handle
-        with handle:
-            for _ in range(TAKE_BATCH):
-                taken = handle.take_message(subscription.msg_type, True)
-                if taken is None:
-                    break
-                self._take(topic, *taken)
+    def take_all(self) -> None:
+        """Take every sample waiting on the taps (each subscription up to TAKE_BATCH)."""
+        for topic, subscription in self._taps:
+            for data, info in take_waiting(subscription, TAKE_BATCH):
+                self._take(topic, data, info)
 
     def _take(self, topic: str, data: bytes, info: dict[str, int]) -> None:
         log_time_ns = self._clock.now().nanoseconds
@@ -196,7 +172,7 @@ class Recorder(Node):
             self.writer.add_topic(topic, [offered_qos(p.qos_profile) for p in publishers])
         gaps = self.stamp_gaps.get(topic)
         if gaps is not None and len(data) >= 12:
-            gaps.add(_stamp_ns(data))
+            gaps.add(raw_stamp_ns(data))
         self.writer.write(topic, data, log_time_ns, source_ns)
 
     def _check_publishers(self) -> None:
@@ -236,44 +212,25 @@ class Recorder(Node):
                 f'complete chunk ({self.writer.dropped} messages not written)')
         return str(self.path), counts, report
 
+    def end_run(self, executor: Executor, stop: StopSignals) -> None:
+        """After the spin (:func:`pneu_control.runtime.run`): take the backlog."""
+        if self.writer.error is None:
+            drain(self, executor, stop)
+
     def destroy_node(self) -> None:
         self.finish()
+        self._taps_node.destroy_node()
         super().destroy_node()
 
 
-def format_counts(counts: dict[str, int], losses: dict[str, TopicLoss] | None = None,
-                  stamp_missing: dict[str, int | None] | None = None) -> str:
-    """The per-topic report printed when a recording ends: messages written, lost by
-    sequence numbers (or why unknown), and missing by header stamps."""
-    width = max((len(topic) for topic in counts), default=5)
-    lines = []
-    for topic, count in counts.items():
-        line = f'{topic:<{width}}  {count:>9} messages'
-        loss = (losses or {}).get(topic)
-        if loss is not None:
-            line += (f', lost: {loss.method}' if loss.lost is None
-                     else f', {loss.lost} lost (publication sequence numbers)')
-        missing = (stamp_missing or {}).get(topic)
-        if missing is not None:
-            line += f', {missing} missing by header stamps'
-        lines.append(line)
-    lines.append(f'{"total":<{width}}  {sum(counts.values()):>9} messages')
-    return '\n'.join(lines)
+class _WriteFailed:
+    """Done when the bag writer failed (a full disk): the recording stops."""
 
+    def __init__(self, writer: QueuedWriter) -> None:
+        self._writer = writer
 
-class StopRequest(StopSignals):
-    """SIGINT and SIGTERM as a request to stop, not an immediate shutdown.
-
-    rclpy's own handlers shut the context down at the signal, and whatever DDS has
-    received but the node has not yet taken is lost with it: a recorder lagging a
-    1 kHz graph by a second would drop a second of every topic.  These handlers only
-    note the time (:attr:`at_ns`); the recorder then takes that backlog and closes the
-    file.  A second signal means: stop now (it is counted, :attr:`count`, and
-    :func:`drain` ends).  The handling is the nodes' :class:`StopSignals`.
-    """
-
-    def __init__(self) -> None:
-        super().__init__(second_raises=False)
+    def done(self) -> bool:
+        return self._writer.error is not None
 
 
 def drain(node: Recorder, executor: Executor, stop: StopSignals) -> None:
@@ -300,45 +257,36 @@ def drain(node: Recorder, executor: Executor, stop: StopSignals) -> None:
 
 
 class RecordingFailed(Exception):
-    """Writing the bag failed (a full disk); the message is one line for the user."""
+    """The recording could not start (a parameter refused) or writing the bag failed (a
+    full disk); the message is one line for the user."""
 
 
 def record(parameter_overrides: Sequence[Parameter] = (),
            args: Sequence[str] | None = None) -> tuple[str, dict[str, int], str]:
     """Run a recorder until SIGINT/SIGTERM, then take its backlog and close the file.
 
-    The ros2/examples node structure (init, spin, catch KeyboardInterrupt and
-    ExternalShutdownException, destroy_node, try_shutdown), with the spin as a loop
-    that checks for a stop request (see :class:`StopRequest` for why).
+    The nodes' main (:func:`pneu_control.runtime.run`); stopping is a request, not an
+    immediate shutdown: rclpy's own handlers shut the context down at the signal, and
+    whatever DDS has received but the node has not yet taken would be lost with it (a
+    recorder lagging a 1 kHz graph by a second would drop a second of every topic).  So
+    the signal only ends the spin; the recorder then takes that backlog
+    (:func:`drain`; a second signal ends it) and closes the file.
 
     :param parameter_overrides: the node's parameters (``output``, ``topics``, ...).
     :param args: command-line arguments for ``rclpy.init`` (``--ros-args ...``).
     :returns: (file written, messages per topic, the per-topic report to print).
-    :raises RecordingFailed: when a write failed; the file holds what was written
-        before, readable up to its last complete chunk.
+    :raises RecordingFailed: a parameter refused, or a write failed; the file then holds
+        what was written before, readable up to its last complete chunk.
     """
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = StopRequest()
-    try:
+    def make() -> Recorder:
         node = Recorder(parameter_overrides=list(parameter_overrides))
-    except BaseException:
-        stop.restore()
-        rclpy.try_shutdown()
-        raise
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    print(f'recording to {node.path} (Ctrl-C to stop)', flush=True)
+        print(f'recording to {node.path} (Ctrl-C to stop)', flush=True)
+        return node
+
     try:
-        while stop.at_ns is None and node.writer.error is None:
-            executor.spin_once(timeout_sec=SPIN_PERIOD_S)
-        if node.writer.error is None:
-            drain(node, executor, stop)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        stop.restore()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        _status, node = run('recorder', make, args, second_raises=False, raise_startup_errors=True)
+    except (InvalidParameterValueException, StartupError) as error:
+        raise RecordingFailed(str(error)) from None
     return node.conclude()
 
 

@@ -21,7 +21,7 @@ taken.  The taps live on a node of their own that no executor spins; a timer at
 so the view is **decimated** to at most ``rate_hz`` messages per stream (default
 100 Hz; the graph runs at 1 kHz) and costs the bridge one take per topic per tick,
 whatever the graph's rate.  Setpoints (latched, a few per run) are taken as the
-recorder takes them (:data:`pneu_control.qos.SETPOINT_INPUT_QOS`), every one, once.
+recorder takes them (:data:`pneu_control.contract.SETPOINT_INPUT_QOS`), every one, once.
 Towards the viewer the server keeps at most ``backlog`` messages per client and
 drops the oldest beyond (foxglove-sdk's ``message_backlog_size``), so a client that
 reads slowly, or never, costs memory that is bounded and never blocks a relay.
@@ -34,13 +34,10 @@ on this node's clock (the run's sim time with ``use_sim_time``), for the splitte
 to apply like any other.  A refused one is logged, sent back to the clients as an
 error status, and never published.
 
-Parameters: ``host`` (default ``127.0.0.1``; ``0.0.0.0`` serves every interface),
-``port`` (0-65535, default 8765; 0 = any free port, logged), ``rate_hz`` (display
-rate per stream, (0, 1000], default 100), ``backlog`` (messages kept per client,
-16-1000000, default 1024), ``preset`` (parameter set whose split and strokes bound a
-client setpoint, default ``paper``).  On exit it prints a summary: ticks, messages
-relayed per topic, derived samples, client setpoints accepted and refused, the
-latest plant time seen.
+Parameters: :data:`PARAMETERS` (``host``, ``port``, ``rate_hz``, ``backlog``, ``preset``:
+the parameter set whose split and strokes bound a client setpoint).  On exit it prints
+a summary: ticks, messages relayed per topic, derived samples, client setpoints
+accepted and refused, the latest plant time seen.
 """
 from __future__ import annotations
 
@@ -49,18 +46,18 @@ import sys
 
 import foxglove
 from foxglove.websocket import Capability, ServerListener
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 
+from pneu_control.contract import (AXES, CLOCK_TOPIC, SETPOINT_TOPIC, TOPICS_BY_NAME,
+                                   TWIN_TOPICS, QosSpec, axis_setpoint_topic, state_topic)
 from pneu_control.logic import SetpointSplitter
-from pneu_control.qos import CLOCK_TOPIC, SETPOINT_INPUT_QOS, SETPOINT_QOS, SETPOINT_TOPIC
-from pneu_control.runtime import run_node
+from pneu_control.node_parameters import declare
+from pneu_control.parameters import ParamSpec, Range
+from pneu_control.qos import SETPOINT_INPUT_QOS, SETPOINT_QOS, profile
+from pneu_control.runtime import StartupError, run_node
 from pneu_interfaces.msg import Setpoint
-from pneu_twin.bag.topics import TOPICS_BY_NAME, TWIN_TOPICS
-from pneu_twin.recorder_node import message_class
+from pneu_twin.raw_taps import take_waiting, tap, taps_node
 from pneu_twin.view.channels import TOTAL_TOPIC, channel_table
 from pneu_twin.view.client_setpoint import (SUPPORTED_ENCODINGS, ClientChannelInfo,
                                             ClientSetpointError, accept, check_channel)
@@ -69,15 +66,24 @@ from pneu_twin.view.derived import TotalTracker, stamp_ns
 STATE_TAP_DEPTH = 8      # A and B are at most a period apart: enough to pair them
 STREAM_TAP_DEPTH = 1     # valves, /clock: the latest only
 TAKE_MAX = 64            # samples taken per subscription and tick at most
-STATE_AXIS = {'/pneu/a/state': 'a', '/pneu/b/state': 'b'}
-AXIS_SETPOINT = {'/pneu/a/setpoint': 'a', '/pneu/b/setpoint': 'b'}
+STATE_AXIS = {state_topic(axis): axis for axis in AXES}
+AXIS_SETPOINT = {axis_setpoint_topic(axis): axis for axis in AXES}
+
+PARAMETERS = (
+    ParamSpec('host', str, '127.0.0.1', 'interface to serve on (127.0.0.1: this machine only)'),
+    ParamSpec('port', int, 8765, 'WebSocket port (0: any free port)', range=Range(0, 65535)),
+    ParamSpec('rate_hz', float, 100.0, 'display rate per stream [Hz]',
+              range=Range(0.0, 1000.0, low_open=True)),
+    ParamSpec('backlog', int, 1024, 'messages the server keeps per client (oldest dropped '
+              'beyond)', range=Range(16, 1_000_000)),
+    ParamSpec('preset', str, 'paper', 'parameter set whose split and strokes bound a client '
+              'setpoint'),
+)
 
 
 def tap_qos(depth: int) -> QoSProfile:
     """Best effort, volatile, keep-last ``depth``: a reader no writer waits for."""
-    return QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
-                      reliability=ReliabilityPolicy.BEST_EFFORT,
-                      durability=DurabilityPolicy.VOLATILE)
+    return profile(QosSpec(depth=depth, reliability='best_effort'))
 
 
 class ClientPublications(ServerListener):
@@ -118,34 +124,17 @@ class ClientPublications(ServerListener):
 class ViewNode(Node):
     """See the module docstring."""
 
-    def __init__(self) -> None:
-        super().__init__('pneu_view')
+    def __init__(self, **kwargs) -> None:
+        """:param kwargs: passed to ``rclpy.node.Node``."""
+        super().__init__('pneu_view', **kwargs)
         from pneu_twin.model.params import ParameterError, load_params
-        host = self.declare_parameter('host', '127.0.0.1', ParameterDescriptor(
-            description='interface to serve on (127.0.0.1: this machine only)',
-            read_only=True)).value
-        port = self.declare_parameter('port', 8765, ParameterDescriptor(
-            description='WebSocket port (0: any free port)', read_only=True,
-            integer_range=[IntegerRange(from_value=0, to_value=65535, step=1)])).value
-        rate_hz = self.declare_parameter('rate_hz', 100.0, ParameterDescriptor(
-            description='display rate per stream [Hz]', additional_constraints='in (0, 1000]',
-            read_only=True,
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1000.0)])).value
-        backlog = self.declare_parameter('backlog', 1024, ParameterDescriptor(
-            description='messages the server keeps per client (oldest dropped beyond)',
-            read_only=True,
-            integer_range=[IntegerRange(from_value=16, to_value=1_000_000, step=1)])).value
-        preset = self.declare_parameter('preset', 'paper', ParameterDescriptor(
-            description='parameter set whose split and strokes bound a client setpoint',
-            read_only=True)).value
-        if not rate_hz > 0.0:
-            raise InvalidParameterValueException('rate_hz', rate_hz, 'must be in (0, 1000] Hz')
+        values = declare(self, PARAMETERS)
+        host, port, backlog = values['host'], values['port'], values['backlog']
+        rate_hz = values['rate_hz']
         try:
-            params = load_params(preset)
+            self._splitter = load_params(values['preset']).splitter()
         except ParameterError as error:
-            raise InvalidParameterValueException('preset', preset, str(error)) from None
-        self._splitter = SetpointSplitter(params.control.split_ratio_a,
-                                          params.cylinder_a.stroke_m, params.cylinder_b.stroke_m)
+            raise StartupError(f'preset = {values["preset"]!r}: {error}') from None
 
         self._fox = foxglove.Context()
         self._channels = {spec.topic: foxglove.Channel(
@@ -161,15 +150,13 @@ class ViewNode(Node):
                 server_listener=self._listener, supported_encodings=list(SUPPORTED_ENCODINGS),
                 message_backlog_size=backlog)
         except Exception as error:     # the SDK raises its own error type on a bind failure
-            raise InvalidParameterValueException(
-                'port', port, f'cannot serve on {host}:{port}: {error}') from None
+            raise StartupError(f'port = {port}: cannot serve on {host}:{port}: {error}') from None
 
         # The taps: a node no executor spins (the timer takes from it), named apart
         # from the launcher's node-name remap.
-        self._taps_node = Node('pneu_view_taps', context=self.context, use_global_arguments=False,
-                               enable_rosout=False, start_parameter_services=False)
+        self._taps_node = taps_node(self, 'pneu_view_taps')
         self._taps = [(topic, sub) for topic in (t.name for t in TWIN_TOPICS)
-                      for sub in self._tap(topic)]
+                      for sub in tap(self._taps_node, topic, self._tap_qos(topic))]
         self._tracker = TotalTracker()
         # created at the first client setpoint: until then the view is no publisher of
         # /pneu/setpoint (the recorder counts losses per topic only with one publisher);
@@ -187,29 +174,11 @@ class ViewNode(Node):
               f'(rate {rate_hz:g} Hz per stream, backlog {backlog} messages per client)',
               flush=True)
 
-    def _tap(self, topic: str) -> list:
-        twin = TOPICS_BY_NAME[topic]
-        if twin.latched:
-            profiles = SETPOINT_INPUT_QOS
-        else:
-            profiles = (tap_qos(STATE_TAP_DEPTH if topic in STATE_AXIS else STREAM_TAP_DEPTH),)
-        # a publisher matches only some of several profiles: by design, so no warning
-        quiet = SubscriptionEventCallbacks(incompatible_qos=lambda _event: None)
-        return [self._taps_node.create_subscription(message_class(twin.msgtype), topic,
-                                                    lambda _msg: None, qos, raw=True,
-                                                    event_callbacks=quiet)
-                for qos in profiles]
-
-    def _take(self, subscription) -> list[bytes]:
-        taken = []
-        handle = subscription.handle
-        with handle:
-            for _ in range(TAKE_MAX):
-                sample = handle.take_message(subscription.msg_type, True)
-                if sample is None:
-                    break
-                taken.append(sample[0])
-        return taken
+    @staticmethod
+    def _tap_qos(topic: str) -> tuple[QoSProfile, ...]:
+        if TOPICS_BY_NAME[topic].latched:
+            return SETPOINT_INPUT_QOS
+        return (tap_qos(STATE_TAP_DEPTH if topic in STATE_AXIS else STREAM_TAP_DEPTH),)
 
     def _relay(self, topic: str, data: bytes) -> None:
         t_ns = stamp_ns(data)
@@ -221,7 +190,7 @@ class ViewNode(Node):
     def _tick(self) -> None:
         self.ticks += 1
         for topic, subscription in self._taps:
-            samples = self._take(subscription)
+            samples = [data for data, _info in take_waiting(subscription, TAKE_MAX)]
             if not samples:
                 continue
             if TOPICS_BY_NAME[topic].latched:

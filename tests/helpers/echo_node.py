@@ -8,7 +8,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from pneu_control.qos import spin
+from pneu_control.spinning import spin
 from pneu_interfaces.msg import CylinderState, Setpoint, ValveCommand
 
 TYPES = (Setpoint, CylinderState, ValveCommand)

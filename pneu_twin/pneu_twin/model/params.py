@@ -7,12 +7,15 @@ names the field and the allowed range; nothing is clamped.  Presets live as YAML
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import yaml
+
+from pneu_control.contract import GAIN_V_PER_M, SPLIT_RATIO_A
+from pneu_control.logic import GAIN_RANGE, SPLIT_RATIO_RANGE, STROKE_RANGE, SetpointSplitter
+from pneu_control.parameters import Range
 
 PRESET_DIR = Path(__file__).resolve().parents[1] / 'presets'
 
@@ -26,16 +29,8 @@ class ParameterError(ValueError):
 
 def _check_range(path: str, value: Any, low: float | None = None, high: float | None = None,
                  *, low_open: bool = True, high_open: bool = False) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ParameterError(f'{path} = {value!r} must be a finite number')
-    below = low is not None and (value <= low if low_open else value < low)
-    above = high is not None and (value >= high if high_open else value > high)
-    if below or above:
-        lo = '-inf' if low is None else repr(low)
-        hi = 'inf' if high is None else repr(high)
-        raise ParameterError(f'{path} = {value!r} is outside the allowed range '
-                             f'{"(" if low_open or low is None else "["}{lo}, '
-                             f'{hi}{")" if high_open or high is None else "]"}')
+    """Refuse ``value`` outside (low, high] (by default), naming ``path`` and the range."""
+    Range(low, high, low_open, high_open).check(path, value, ParameterError, say_finite=True)
 
 
 @dataclass(frozen=True)
@@ -153,7 +148,7 @@ class CylinderParams:
         _check_range(f'{path}.area_cap_m2', self.area_cap_m2, 0.0, 1.0)
         _check_range(f'{path}.area_rod_m2', self.area_rod_m2, 0.0, self.area_cap_m2,
                      high_open=True)
-        _check_range(f'{path}.stroke_m', self.stroke_m, 0.0, 10.0)
+        STROKE_RANGE.check(f'{path}.stroke_m', self.stroke_m, ParameterError, say_finite=True)
         _check_range(f'{path}.dead_length_m', self.dead_length_m, 0.0, 10.0)
         _check_range(f'{path}.piston_mass_kg', self.piston_mass_kg, 0.0, 1e4)
         _check_range(f'{path}.exhaust_pressure_pa', self.exhaust_pressure_pa, 0.0, 1e8)
@@ -198,16 +193,19 @@ class ModelOptions:
 class ControlParams:
     """Controller and splitter settings used by the offline closed loop and the nodes.
 
-    :param gain_v_per_m: P gain of both controllers [V/m], > 0.
+    :param gain_v_per_m: P gain of both controllers [V/m], in
+        :data:`pneu_control.logic.GAIN_RANGE` (the controller node's range).
     :param split_ratio_a: share of a move given to cylinder A, in (0, 1).
     """
 
-    gain_v_per_m: float = 10.0
-    split_ratio_a: float = 0.9
+    gain_v_per_m: float = GAIN_V_PER_M
+    split_ratio_a: float = SPLIT_RATIO_A
 
     def validate(self, path: str) -> None:
-        _check_range(f'{path}.gain_v_per_m', self.gain_v_per_m, 0.0, 1e6)
-        _check_range(f'{path}.split_ratio_a', self.split_ratio_a, 0.0, 1.0, high_open=True)
+        GAIN_RANGE.check(f'{path}.gain_v_per_m', self.gain_v_per_m, ParameterError,
+                         say_finite=True)
+        SPLIT_RATIO_RANGE.check(f'{path}.split_ratio_a', self.split_ratio_a, ParameterError,
+                                say_finite=True)
 
 
 @dataclass(frozen=True)
@@ -276,6 +274,12 @@ class PlantParams:
                                area_rod_m2=area_a_m2[1], stroke_m=stroke_a_m),
             cylinder_b=replace(self.cylinder_b, area_cap_m2=area_b_m2[0],
                                area_rod_m2=area_b_m2[1], stroke_m=stroke_b_m))
+
+    def splitter(self) -> SetpointSplitter:
+        """The setpoint split of these parameters (ratio and both strokes), as the splitter
+        node runs it: what bounds a total setpoint."""
+        return SetpointSplitter(self.control.split_ratio_a, self.cylinder_a.stroke_m,
+                                self.cylinder_b.stroke_m)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -1,6 +1,6 @@
 """The live view's channel table: what the Foxglove server advertises, ROS-free.
 
-Every twin topic (:data:`pneu_twin.bag.TWIN_TOPICS`) becomes one channel with the
+Every twin topic (:data:`pneu_control.contract.TWIN_TOPICS`) becomes one channel with the
 topic's name, its ROS 2 message definition as a ``ros2msg`` schema (the text the
 recorder writes into bags, dependencies included, so Foxglove decodes live data and
 bags alike) and ``cdr`` message encoding: the bridge relays the bytes DDS delivered,
@@ -14,10 +14,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from pneu_control.contract import TWIN_TOPICS
+from pneu_control.contract import VIEW_TOTAL_TOPIC as TOTAL_TOPIC
 from pneu_twin.bag.schemas import ros2msg_schema
-from pneu_twin.bag.topics import TWIN_TOPICS
 
-TOTAL_TOPIC = '/pneu/view/total'
 TOTAL_SCHEMA_NAME = 'pneu_twin.view.Total'
 
 # The derived sample's fields, as the JSON schema states them (SI units in the names).

@@ -16,13 +16,13 @@ import json
 import math
 from dataclasses import dataclass
 
+from pneu_control.contract import SETPOINT_TOPIC, SETPOINT_TYPE
 from pneu_control.logic import SetpointSplitter
 from pneu_twin.bag.cdr import SETPOINT, CdrError, decode_message
 
-SETPOINT_TOPIC = '/pneu/setpoint'
 SUPPORTED_ENCODINGS = ('json', 'cdr')
 # what a client may name the schema of a setpoint channel ('' = not named: JSON)
-SETPOINT_SCHEMA_NAMES = ('', 'pneu_interfaces/msg/Setpoint', 'pneu_interfaces/Setpoint')
+SETPOINT_SCHEMA_NAMES = ('', SETPOINT_TYPE, SETPOINT_TYPE.replace('/msg/', '/'))
 
 
 class ClientSetpointError(ValueError):
@@ -57,7 +57,7 @@ def check_channel(channel: ClientChannelInfo) -> None:
                                   f'{", ".join(SUPPORTED_ENCODINGS)}')
     if channel.schema_name not in SETPOINT_SCHEMA_NAMES:
         raise ClientSetpointError(f'schemaName = {channel.schema_name!r} must be '
-                                  f'pneu_interfaces/msg/Setpoint')
+                                  f'{SETPOINT_TYPE}')
 
 
 def decode_position(channel: ClientChannelInfo, data: bytes) -> float:
@@ -71,7 +71,7 @@ def decode_position(channel: ClientChannelInfo, data: bytes) -> float:
             return float(decode_message(SETPOINT, data)['position'])
         except CdrError as error:
             raise ClientSetpointError(f'a cdr message on {SETPOINT_TOPIC} is not a '
-                                      f'pneu_interfaces/msg/Setpoint: {error}') from None
+                                      f'{SETPOINT_TYPE}: {error}') from None
     try:
         message = json.loads(bytes(data).decode('utf-8'))   # NaN and Infinity parse: refused below
     except (UnicodeDecodeError, ValueError) as error:

@@ -13,29 +13,14 @@ never reaches them), from the moment both are known.
 """
 from __future__ import annotations
 
-import struct
 from collections import OrderedDict
 from dataclasses import dataclass
 
+from pneu_control.contract import AXES
+from pneu_control.stamps import raw_stamp_ns as stamp_ns   # the view's name for it
 from pneu_twin.bag.cdr import CYLINDER_STATE, SETPOINT, decode_message
 
-AXES = ('a', 'b')
 MEMORY = 64      # positions kept per axis [samples]; A and B are never further apart
-
-
-def stamp_ns(data: bytes | memoryview) -> int:
-    """Header stamp (or ``Clock.clock``) of a serialized twin message [ns].
-
-    Every twin type starts with a ``builtin_interfaces/Time`` right after the 4-byte
-    CDR encapsulation header (little or big endian, as its second byte says).
-
-    :raises ValueError: on a payload shorter than that.
-    """
-    if len(data) < 12:
-        raise ValueError(f'a twin message has at least 12 bytes; got {len(data)}')
-    endian = '<' if data[1] & 1 else '>'
-    sec, nanosec = struct.unpack_from(endian + 'iI', data, 4)
-    return sec * 1_000_000_000 + nanosec
 
 
 @dataclass(frozen=True)
