@@ -68,7 +68,9 @@ class LatchedSetpoint:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
 
-        from pneu_control.qos import AXES, SETPOINT_QOS, SETPOINT_TOPIC, axis_setpoint_topic
+        from pneu_control.contract import AXES, SETPOINT_TOPIC, axis_setpoint_topic
+        from pneu_control.qos import SETPOINT_QOS
+        from pneu_control.stamps import set_stamp
         from pneu_interfaces.msg import Setpoint
         # own context (and so own DDS participant) unless one is given: a composed graph
         # passes its own, and spins :attr:`node` in its executor
@@ -86,7 +88,7 @@ class LatchedSetpoint:
         if stamp_ns is None:    # issued now, on this process's (wall) clock
             msg.header.stamp = self._node.get_clock().now().to_msg()
         else:                   # on the run's clock
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(stamp_ns), 10**9)
+            set_stamp(msg.header.stamp, stamp_ns)
         msg.position = float(position_m)
         self.position_m = msg.position
         self.stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
