@@ -7,7 +7,7 @@ names the field and the allowed range; nothing is clamped.  Presets live as YAML
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field, fields, is_dataclass, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +15,9 @@ import yaml
 
 from pneu_control.contract import GAIN_V_PER_M, SPLIT_RATIO_A
 from pneu_control.logic import GAIN_RANGE, SPLIT_RATIO_RANGE, STROKE_RANGE, SetpointSplitter
-from pneu_control.parameters import Range
+
+from .param_checks import (FORCE_COEFFICIENT, MASS, POSITIVE, PRESSURE, Checked,
+                           ParameterError, Range, check_range, chosen, ranged)
 
 PRESET_DIR = Path(__file__).resolve().parents[1] / 'presets'
 
@@ -23,40 +25,24 @@ DYNAMICS_CHOICES = ('paper', 'coupled')
 SEAL_TERM_CHOICES = ('printed', 'dissipative')
 
 
-class ParameterError(ValueError):
-    """An impossible parameter set; the message names the field and the allowed range."""
-
-
-def _check_range(path: str, value: Any, low: float | None = None, high: float | None = None,
-                 *, low_open: bool = True, high_open: bool = False) -> None:
-    """Refuse ``value`` outside (low, high] (by default), naming ``path`` and the range."""
-    Range(low, high, low_open, high_open).check(path, value, ParameterError, say_finite=True)
-
-
 @dataclass(frozen=True)
-class GasParams:
+class GasParams(Checked):
     """Air properties.
 
-    :param kappa: adiabatic exponent [-], in (1, 2); 1 gives isothermal chambers.
+    :param kappa: adiabatic exponent [-], in [1, 2]; 1 gives isothermal chambers.
     :param gas_constant_j_kg_k: specific gas constant R [J/(kg K)], > 0.
     :param temperature_k: air temperature T (supply, chambers, exhaust) [K], > 0.
     :param reference_density_kg_m3: ISO 6358 reference density rho_0 [kg/m^3], > 0.
     """
 
-    kappa: float = 1.4
-    gas_constant_j_kg_k: float = 288.0
-    temperature_k: float = 298.0
-    reference_density_kg_m3: float = 1.225
-
-    def validate(self, path: str) -> None:
-        _check_range(f'{path}.kappa', self.kappa, 1.0, 2.0, low_open=False)
-        _check_range(f'{path}.gas_constant_j_kg_k', self.gas_constant_j_kg_k, 0.0)
-        _check_range(f'{path}.temperature_k', self.temperature_k, 0.0)
-        _check_range(f'{path}.reference_density_kg_m3', self.reference_density_kg_m3, 0.0)
+    kappa: float = ranged(1.4, within=Range(1.0, 2.0))
+    gas_constant_j_kg_k: float = ranged(288.0, within=POSITIVE)
+    temperature_k: float = ranged(298.0, within=POSITIVE)
+    reference_density_kg_m3: float = ranged(1.225, within=POSITIVE)
 
 
 @dataclass(frozen=True)
-class ValveParams:
+class ValveParams(Checked):
     """Proportional 5/3 valve, ISO 6358 flow on all four paths.
 
     :param sonic_conductance_m3_s_pa: C [m^3/(s Pa)] at full spool opening, > 0.
@@ -71,27 +57,21 @@ class ValveParams:
         ``sign(u - 5) (|u - 5| - d) / (5 - d)`` beyond; 0 = none.
     """
 
-    sonic_conductance_m3_s_pa: float = 1.462e-8
-    critical_pressure_ratio: float = 0.28
+    sonic_conductance_m3_s_pa: float = ranged(1.462e-8, within=Range(0.0, 1e-5, low_open=True))
+    critical_pressure_ratio: float = ranged(0.28, within=Range(0.0, 1.0, True, True))
     laminar_pressure_ratio: float = 0.0
-    spool_time_constant_s: float = 0.0
-    dead_zone_v: float = 0.0
+    spool_time_constant_s: float = ranged(0.0, within=Range(0.0, 10.0))
+    dead_zone_v: float = ranged(0.0, within=Range(0.0, 5.0, high_open=True))
 
     def validate(self, path: str) -> None:
-        _check_range(f'{path}.sonic_conductance_m3_s_pa', self.sonic_conductance_m3_s_pa, 0.0, 1e-5)
-        _check_range(f'{path}.critical_pressure_ratio', self.critical_pressure_ratio, 0.0, 1.0,
-                     high_open=True)
+        super().validate(path)
         if self.laminar_pressure_ratio != 0.0:
-            _check_range(f'{path}.laminar_pressure_ratio (0 = off)', self.laminar_pressure_ratio,
-                         self.critical_pressure_ratio, 1.0, high_open=True)
-        _check_range(f'{path}.spool_time_constant_s', self.spool_time_constant_s, 0.0, 10.0,
-                     low_open=False)
-        _check_range(f'{path}.dead_zone_v', self.dead_zone_v, 0.0, 5.0, low_open=False,
-                     high_open=True)
+            check_range(f'{path}.laminar_pressure_ratio (0 = off)', self.laminar_pressure_ratio,
+                        self.critical_pressure_ratio, 1.0, high_open=True)
 
 
 @dataclass(frozen=True)
-class FrictionParams:
+class FrictionParams(Checked):
     """Stribeck plus seal friction, eqs. (15)-(16), with exact static friction.
 
     ``F_f = f v + (F_c + F_br exp(-(v/v_s)^2)) Sign(v) + seal term``, where ``Sign``
@@ -106,23 +86,15 @@ class FrictionParams:
     :param seal_coefficient_m2: k_p [N/Pa = m^2], >= 0.
     """
 
-    viscous_n_s_m: float = 100.0
-    coulomb_n: float = 30.0
-    breakaway_n: float = 200.0
-    stribeck_velocity_m_s: float = 0.1
-    seal_coefficient_m2: float = 3e-6
-
-    def validate(self, path: str) -> None:
-        _check_range(f'{path}.viscous_n_s_m', self.viscous_n_s_m, 0.0, 1e6, low_open=False)
-        _check_range(f'{path}.coulomb_n', self.coulomb_n, 0.0, 1e6, low_open=False)
-        _check_range(f'{path}.breakaway_n', self.breakaway_n, 0.0, 1e6, low_open=False)
-        _check_range(f'{path}.stribeck_velocity_m_s', self.stribeck_velocity_m_s, 0.0, 100.0)
-        _check_range(f'{path}.seal_coefficient_m2', self.seal_coefficient_m2, 0.0, 1.0,
-                     low_open=False)
+    viscous_n_s_m: float = ranged(100.0, within=FORCE_COEFFICIENT)
+    coulomb_n: float = ranged(30.0, within=FORCE_COEFFICIENT)
+    breakaway_n: float = ranged(200.0, within=FORCE_COEFFICIENT)
+    stribeck_velocity_m_s: float = ranged(0.1, within=Range(0.0, 100.0, low_open=True))
+    seal_coefficient_m2: float = ranged(3e-6, within=Range(0.0, 1.0))
 
 
 @dataclass(frozen=True)
-class CylinderParams:
+class CylinderParams(Checked):
     """One double-acting cylinder with its valve and friction.
 
     :param area_cap_m2: piston area on the cap side A_1 [m^2], > 0.
@@ -134,32 +106,28 @@ class CylinderParams:
     :param exhaust_pressure_pa: valve exhaust pressure P_e [Pa abs], > 0.
     """
 
-    area_cap_m2: float
-    area_rod_m2: float
-    stroke_m: float
-    dead_length_m: float = 0.02
-    piston_mass_kg: float = 0.05
-    supply_pressure_pa: float = 6.0e5
-    exhaust_pressure_pa: float = 1.0e5
+    area_cap_m2: float = ranged(within=Range(0.0, 1.0, low_open=True))
+    area_rod_m2: float = field()      # in (0, area_cap_m2): checked in validate
+    stroke_m: float = ranged(within=STROKE_RANGE)
+    dead_length_m: float = ranged(0.02, within=Range(0.0, 10.0, low_open=True))
+    piston_mass_kg: float = ranged(0.05, within=MASS)
+    supply_pressure_pa: float = 6.0e5   # in (exhaust, 1e8]: checked in validate
+    exhaust_pressure_pa: float = ranged(1.0e5, within=PRESSURE)
     valve: ValveParams = field(default_factory=ValveParams)
     friction: FrictionParams = field(default_factory=FrictionParams)
 
     def validate(self, path: str) -> None:
-        _check_range(f'{path}.area_cap_m2', self.area_cap_m2, 0.0, 1.0)
-        _check_range(f'{path}.area_rod_m2', self.area_rod_m2, 0.0, self.area_cap_m2,
-                     high_open=True)
-        STROKE_RANGE.check(f'{path}.stroke_m', self.stroke_m, ParameterError, say_finite=True)
-        _check_range(f'{path}.dead_length_m', self.dead_length_m, 0.0, 10.0)
-        _check_range(f'{path}.piston_mass_kg', self.piston_mass_kg, 0.0, 1e4)
-        _check_range(f'{path}.exhaust_pressure_pa', self.exhaust_pressure_pa, 0.0, 1e8)
-        _check_range(f'{path}.supply_pressure_pa', self.supply_pressure_pa,
-                     self.exhaust_pressure_pa, 1e8)
+        super().validate(path)
+        check_range(f'{path}.area_rod_m2', self.area_rod_m2, 0.0, self.area_cap_m2,
+                    high_open=True)
+        check_range(f'{path}.supply_pressure_pa', self.supply_pressure_pa,
+                    self.exhaust_pressure_pa, 1e8)
         self.valve.validate(f'{path}.valve')
         self.friction.validate(f'{path}.friction')
 
 
 @dataclass(frozen=True)
-class ModelOptions:
+class ModelOptions(Checked):
     """Modelling choices; the defaults are the paper's where it made one.
 
     :param dynamics: ``paper`` (eqs. 5-6 as printed: two decoupled axes) or
@@ -171,41 +139,30 @@ class ModelOptions:
         ``dissipative`` (``k_p |P_1 - P_2| sgn(v)``, opposing motion).
     """
 
-    dynamics: str = 'paper'
+    dynamics: str = chosen('paper', DYNAMICS_CHOICES)
     rod_atmospheric_force: bool = False
-    atmospheric_pressure_pa: float = 1.0e5
-    seal_term: str = 'printed'
+    atmospheric_pressure_pa: float = ranged(1.0e5, within=PRESSURE)
+    seal_term: str = chosen('printed', SEAL_TERM_CHOICES)
 
     def validate(self, path: str) -> None:
-        if self.dynamics not in DYNAMICS_CHOICES:
-            raise ParameterError(f'{path}.dynamics = {self.dynamics!r} must be one of '
-                                 f'{", ".join(DYNAMICS_CHOICES)}')
-        if self.seal_term not in SEAL_TERM_CHOICES:
-            raise ParameterError(f'{path}.seal_term = {self.seal_term!r} must be one of '
-                                 f'{", ".join(SEAL_TERM_CHOICES)}')
         if not isinstance(self.rod_atmospheric_force, bool):
             raise ParameterError(f'{path}.rod_atmospheric_force = '
                                  f'{self.rod_atmospheric_force!r} must be true or false')
-        _check_range(f'{path}.atmospheric_pressure_pa', self.atmospheric_pressure_pa, 0.0, 1e8)
+        super().validate(path)
 
 
 @dataclass(frozen=True)
-class ControlParams:
+class ControlParams(Checked):
     """Controller and splitter settings used by the offline closed loop and the nodes.
 
     :param gain_v_per_m: P gain of both controllers [V/m], in
         :data:`pneu_control.logic.GAIN_RANGE` (the controller node's range).
-    :param split_ratio_a: share of a move given to cylinder A, in (0, 1).
+    :param split_ratio_a: share of a move given to cylinder A, in
+        :data:`pneu_control.logic.SPLIT_RATIO_RANGE` (the splitter node's).
     """
 
-    gain_v_per_m: float = GAIN_V_PER_M
-    split_ratio_a: float = SPLIT_RATIO_A
-
-    def validate(self, path: str) -> None:
-        GAIN_RANGE.check(f'{path}.gain_v_per_m', self.gain_v_per_m, ParameterError,
-                         say_finite=True)
-        SPLIT_RATIO_RANGE.check(f'{path}.split_ratio_a', self.split_ratio_a, ParameterError,
-                                say_finite=True)
+    gain_v_per_m: float = ranged(GAIN_V_PER_M, within=GAIN_RANGE)
+    split_ratio_a: float = ranged(SPLIT_RATIO_A, within=SPLIT_RATIO_RANGE)
 
 
 @dataclass(frozen=True)
@@ -224,7 +181,7 @@ class InitialState:
 
 
 @dataclass(frozen=True)
-class PlantParams:
+class PlantParams(Checked):
     """The whole plant: two cylinders, the moving masses, gas, options, control.
 
     :param cylinder_a: the coarse cylinder, fixed to the frame.
@@ -235,8 +192,8 @@ class PlantParams:
 
     cylinder_a: CylinderParams
     cylinder_b: CylinderParams
-    body_mass_b_kg: float = 0.4
-    load_mass_kg: float = 3.0
+    body_mass_b_kg: float = ranged(0.4, within=MASS)
+    load_mass_kg: float = ranged(3.0, within=MASS)
     gas: GasParams = field(default_factory=GasParams)
     options: ModelOptions = field(default_factory=ModelOptions)
     control: ControlParams = field(default_factory=ControlParams)
@@ -246,24 +203,23 @@ class PlantParams:
     def __post_init__(self) -> None:
         self.validate()
 
-    def validate(self) -> None:
+    def validate(self, path: str = '') -> None:
         """Check every field; raises :class:`ParameterError` naming the first bad one."""
         self.cylinder_a.validate('cylinder_a')
         self.cylinder_b.validate('cylinder_b')
-        _check_range('body_mass_b_kg', self.body_mass_b_kg, 0.0, 1e4)
-        _check_range('load_mass_kg', self.load_mass_kg, 0.0, 1e4)
+        Checked.validate(self, '')
         self.gas.validate('gas')
         self.options.validate('options')
         self.control.validate('control')
         init = self.initial
-        _check_range('initial.position_a_m', init.position_a_m, 0.0, self.cylinder_a.stroke_m,
-                     low_open=False)
-        _check_range('initial.position_b_m', init.position_b_m, 0.0, self.cylinder_b.stroke_m,
-                     low_open=False)
+        check_range('initial.position_a_m', init.position_a_m, 0.0, self.cylinder_a.stroke_m,
+                    low_open=False)
+        check_range('initial.position_b_m', init.position_b_m, 0.0, self.cylinder_b.stroke_m,
+                    low_open=False)
         if init.pressure_pa is not None:
             low = max(self.cylinder_a.exhaust_pressure_pa, self.cylinder_b.exhaust_pressure_pa)
             high = min(self.cylinder_a.supply_pressure_pa, self.cylinder_b.supply_pressure_pa)
-            _check_range('initial.pressure_pa', init.pressure_pa, low, high, low_open=False)
+            check_range('initial.pressure_pa', init.pressure_pa, low, high, low_open=False)
 
     def with_sizes(self, area_a_m2: tuple[float, float], stroke_a_m: float,
                    area_b_m2: tuple[float, float], stroke_b_m: float) -> 'PlantParams':
@@ -346,7 +302,3 @@ def load_params(source: str | Path = 'paper') -> PlantParams:
     data = dict(data)
     data.setdefault('name', path.stem)
     return params_from_dict(data)
-
-
-def is_params(obj: Any) -> bool:
-    return is_dataclass(obj) and isinstance(obj, PlantParams)
