@@ -66,7 +66,6 @@ def _trial_numbers(text: str | None) -> tuple[int, ...] | None:
 
 
 def _check(args: argparse.Namespace) -> None:
-    from pneu_control.logic import SetpointSplitter
     from pneu_twin.model.params import ParameterError, load_params
     from pneu_twin.model.sizes import l9_param_sets
 
@@ -83,8 +82,7 @@ def _check(args: argparse.Namespace) -> None:
     except ParameterError as error:
         raise UsageError(str(error)) from None
     for params in sets:   # the shortest strokes bound the reachable step
-        splitter = SetpointSplitter(params.control.split_ratio_a, params.cylinder_a.stroke_m,
-                                    params.cylinder_b.stroke_m)
+        splitter = params.splitter()
         try:
             splitter.check(args.setpoint)
         except ValueError as error:

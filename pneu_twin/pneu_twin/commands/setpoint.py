@@ -30,7 +30,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def check_setpoint(metres: str, preset: str) -> float:
     """The setpoint as float, or :class:`UsageError` naming the allowed range."""
-    from pneu_control.logic import SetpointSplitter
     from pneu_twin.model.params import ParameterError, load_params
     try:
         value = float(metres)
@@ -40,8 +39,7 @@ def check_setpoint(metres: str, preset: str) -> float:
         params = load_params(preset)
     except ParameterError as error:
         raise UsageError(str(error)) from None
-    splitter = SetpointSplitter(params.control.split_ratio_a, params.cylinder_a.stroke_m,
-                                params.cylinder_b.stroke_m)
+    splitter = params.splitter()
     try:
         splitter.check(value)
     except ValueError as error:

@@ -102,8 +102,7 @@ class SimulationResult:
 
 
 def _splitter(params: PlantParams) -> SetpointSplitter:
-    return SetpointSplitter(params.control.split_ratio_a, params.cylinder_a.stroke_m,
-                            params.cylinder_b.stroke_m)
+    return params.splitter()
 
 
 def simulate_batch(param_sets: Sequence[PlantParams], scenario: StepScenario = StepScenario(),

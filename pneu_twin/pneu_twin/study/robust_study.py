@@ -80,8 +80,6 @@ def plan_study(config: RobustConfig) -> StudyPlan:
     :raises ParameterError: impossible base parameters (or made so by a noise level).
     :raises NoiseError: a bad noise file, array, duration, band or an unreachable move.
     """
-    from pneu_control.logic import SetpointSplitter
-
     from ..model.params import ParameterError, load_params
     from ..model.sizes import sized_params
     from .l9 import l9_design
@@ -102,8 +100,7 @@ def plan_study(config: RobustConfig) -> StudyPlan:
     # every combination a confirmation can ask for (reach depends on the strokes alone).
     for number, levels in enumerate(design, start=1):
         sized = sized_params(base, [int(v) for v in levels], f'trial-{number}')
-        splitter = SetpointSplitter(sized.control.split_ratio_a, sized.cylinder_a.stroke_m,
-                                    sized.cylinder_b.stroke_m)
+        splitter = sized.splitter()
         for condition in conditions:
             try:
                 splitter.check(condition.move_m)
