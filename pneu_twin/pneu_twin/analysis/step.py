@@ -42,8 +42,13 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
+from pneu_control.parameters import Range
+
 DEFAULT_BAND = 0.02
 DEFAULT_HOLD_FRACTION = 0.2
+# the settling band, as a fraction of the step size (also what the commands' --band takes)
+BAND_RANGE = Range(0, 1, low_open=True, high_open=True)
+HOLD_FRACTION_RANGE = Range(0, 1, high_open=True)
 RISE_LIMITS = (0.1, 0.9)
 
 
@@ -85,11 +90,9 @@ class StepFigures:
 NO_SAMPLES = StepFigures(None, None, None, None, None, None, settled=False)
 
 
-def _check_fraction(name: str, value: float, low_open: bool) -> None:
-    ok = (0.0 < value < 1.0) if low_open else (0.0 <= value < 1.0)
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and ok):
-        interval = '(0, 1)' if low_open else '[0, 1)'
-        raise ValueError(f'{name} must be in {interval}, got {value!r}')
+def _check_fraction(name: str, value: float, allowed: Range) -> None:
+    if not allowed.contains(value):
+        raise ValueError(f'{name} must be in {allowed}, got {value!r}')
 
 
 def _overlaps(gaps: Sequence[tuple[float, float]], t0: float, t1: float) -> tuple[float, float] | None:
@@ -158,8 +161,8 @@ def step_figures(t_s: np.ndarray, y_m: np.ndarray, *, t_step_s: float, y_init_m:
     :raises ValueError: for a band or hold fraction out of range, or arrays of unequal
         length.
     """
-    _check_fraction('band', band, low_open=True)
-    _check_fraction('hold_fraction', hold_fraction, low_open=False)
+    _check_fraction('band', band, BAND_RANGE)
+    _check_fraction('hold_fraction', hold_fraction, HOLD_FRACTION_RANGE)
     t = np.asarray(t_s, dtype=np.float64)
     y = np.asarray(y_m, dtype=np.float64)
     if t.shape != y.shape or t.ndim != 1:
