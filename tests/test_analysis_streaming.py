@@ -101,8 +101,8 @@ def _states_with_a_gap(path: Path, hole_s: tuple[float, float]) -> Path:
     """Two steps, A losing states in ``hole_s``: the gap lines quote the period, which
     the streamed analysis only knows at the end."""
     from pneu_twin.bag import cdr
-    from pneu_twin.bag.topics import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC,
-                                      STATE_A_TOPIC, STATE_B_TOPIC)
+    from pneu_control.contract import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC,
+                                       STATE_A_TOPIC, STATE_B_TOPIC)
     with BagWriter(path, chunk_size_bytes=16 * 1024) as writer:
         for topic in (SETPOINT_TOPIC, SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, STATE_A_TOPIC,
                       STATE_B_TOPIC):

@@ -18,7 +18,7 @@ from pneu_twin.bag import BagError, BagWriter, OfferedQos, read_run, read_topics
 from pneu_twin.bag import cdr
 from pneu_twin.bag.schemas import ros2msg_schema, type_hash
 from pneu_twin.bag.synthetic import write_synthetic_run
-from pneu_twin.bag.topics import TWIN_TOPICS
+from pneu_control.contract import TWIN_TOPICS
 
 TYPES = (cdr.SETPOINT, cdr.CYLINDER_STATE, cdr.VALVE_COMMAND, cdr.CLOCK)
 

@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from pneu_twin.bag import BagWriter, cdr
-from pneu_twin.bag.topics import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC,
-                                  STATE_A_TOPIC, STATE_B_TOPIC)
+from pneu_control.contract import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC,
+                                   STATE_A_TOPIC, STATE_B_TOPIC)
 from pneu_twin.calibration import (CalibrationError, FitOptions, Reference, allowed_names,
                                    apply_values, bag_reference, calibrate, preset_yaml,
                                    resolve_free, runs_reference, table_reference)

@@ -14,7 +14,7 @@ import pytest
 from pneu_control.logic import SetpointSplitter
 from pneu_twin.bag.cdr import CYLINDER_STATE, SETPOINT
 from pneu_twin.bag.schemas import ament_prefixes
-from pneu_twin.bag.topics import TWIN_TOPICS
+from pneu_control.contract import TWIN_TOPICS
 from pneu_twin.view.channels import TOTAL_JSON_SCHEMA, TOTAL_TOPIC, channel_table
 from pneu_twin.view.client_setpoint import (ClientChannelInfo, ClientSetpointError, accept,
                                             check_channel)

@@ -18,7 +18,7 @@ rclpy = pytest.importorskip('rclpy')
 from helpers.foxglove_client import FoxgloveClient, server_url  # noqa: E402
 from helpers.processes import Pneu  # noqa: E402
 from pneu_twin.bag.schemas import ament_prefixes  # noqa: E402
-from pneu_twin.bag.topics import TWIN_TOPICS  # noqa: E402
+from pneu_control.contract import TWIN_TOPICS  # noqa: E402
 from pneu_twin.launcher import Launcher, LatchedSetpoint, NodeSpec, graph_for_params  # noqa: E402
 from pneu_twin.model.params import load_params  # noqa: E402
 

@@ -14,8 +14,8 @@ import os
 import numpy as np
 
 from ..bag.reader import RUN_TOPICS, BagError, TopicData, read_run, setpoint_events, stream_topics
-from ..bag.topics import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC, STATE_A_TOPIC,
-                          STATE_B_TOPIC)
+from pneu_control.contract import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC,
+                                   STATE_A_TOPIC, STATE_B_TOPIC)
 from .run_analysis import RunAnalysis, analyse_run
 from .step import DEFAULT_BAND
 from .streaming import NotStreamable, StreamingAnalysis

@@ -8,8 +8,7 @@
 """
 from .reader import BagContents, BagError, TopicData, read_run, read_topics
 from .schemas import OfferedQos
-from .topics import TOPICS_BY_NAME, TWIN_TOPICS, TwinTopic
 from .writer import BagWriter
 
-__all__ = ['BagContents', 'BagError', 'BagWriter', 'OfferedQos', 'TOPICS_BY_NAME',
-           'TWIN_TOPICS', 'TopicData', 'TwinTopic', 'read_run', 'read_topics']
+__all__ = ['BagContents', 'BagError', 'BagWriter', 'OfferedQos', 'TopicData', 'read_run',
+           'read_topics']

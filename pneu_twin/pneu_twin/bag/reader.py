@@ -52,8 +52,8 @@ from . import cdr
 from .chunk_messages import ChannelRows, IndexMismatch, decompress, read_offsets, split_chunk
 from .recording_info import RECORDING_METADATA, TopicLoss, decode_recording, merge_recordings
 from .schemas import SEPARATOR, field_types
-from .topics import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC, STATE_A_TOPIC,
-                     STATE_B_TOPIC, TOPICS_BY_NAME)
+from pneu_control.contract import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC,
+                                   STATE_A_TOPIC, STATE_B_TOPIC, TOPICS_BY_NAME)
 
 # Messages decoded at once per topic: large enough for numpy to pay off, small enough
 # that the raw batch stays a few hundred kB.

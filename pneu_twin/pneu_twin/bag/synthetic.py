@@ -15,8 +15,8 @@ import numpy as np
 from . import cdr
 from .recording_info import TopicLoss
 from .schemas import OfferedQos
-from .topics import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC, STATE_A_TOPIC,
-                     STATE_B_TOPIC)
+from pneu_control.contract import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC,
+                                   STATE_A_TOPIC, STATE_B_TOPIC)
 from .writer import BagWriter
 
 SHARE_A = 0.9

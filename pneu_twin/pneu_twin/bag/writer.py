@@ -24,7 +24,7 @@ from mcap.writer import CompressionType, Writer
 from . import cdr
 from .recording_info import RECORDING_METADATA, TopicLoss, encode_recording
 from .schemas import OfferedQos, offered_qos_yaml, ros2msg_schema, type_hash
-from .topics import TOPICS_BY_NAME
+from pneu_control.contract import TOPICS_BY_NAME
 
 LIBRARY = 'pneu-twin bag writer (mcap-python)'
 # Free space a recording needs to start [bytes]: a minute of the graph at 1 kHz is

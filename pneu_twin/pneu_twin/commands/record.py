@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from pneu_twin.bag import TOPICS_BY_NAME
+from pneu_control.contract import TOPICS_BY_NAME
 from pneu_twin.cli import UsageError
 
 
