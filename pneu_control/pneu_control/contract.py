@@ -121,6 +121,11 @@ CLOCK_QOS = QosSpec(depth=STREAM_DEPTH)
 SETPOINT_DEFAULT_QOS = QosSpec(depth=10)
 SETPOINT_ANY_QOS = QosSpec(depth=10, reliability='best_effort')
 SETPOINT_INPUT_QOS: tuple[QosSpec, ...] = (SETPOINT_QOS, SETPOINT_DEFAULT_QOS, SETPOINT_ANY_QOS)
+# The live view's taps on the streams: best effort, which no reliable writer waits for
+# or repairs, with a shallow history: the states 8 samples (A and B are at most a
+# period apart, so they can be paired by instant), the valves and /clock the latest.
+VIEW_STATE_TAP_QOS = QosSpec(depth=8, reliability='best_effort')
+VIEW_STREAM_TAP_QOS = QosSpec(depth=1, reliability='best_effort')
 
 
 # --- the topic table ---------------------------------------------------------------------
@@ -160,5 +165,13 @@ SPLIT_RATIO_A = 0.9        # share of a move given to cylinder A (coarse); B get
 STROKE_A_M = 0.3           # stroke of cylinder A [m]
 STROKE_B_M = 0.2           # stroke of cylinder B [m]
 CONTROL_PERIOD_S = 1e-3    # plant publication / controller period [s]
-COMMAND_TIMEOUT_S = 1.0    # real time: a valve command older than this is stale [s]
+# Real time: a valve command older than this is stale and its valve is centred [s].  From
+# measured gaps between two commands of healthy controllers (benchmarks/bench_graph.py
+# part 4, 10 s real-time runs on the 2 shared cores, other work beside, load average
+# 4-17): up to 126-285 ms as the machine was, 327-348 ms with two busy CPU loops beside
+# (a descheduled controller); 0.1 s tripped in both.  1 s is about 3x the worst gap, and
+# tripped in none of those runs.  It bounds how long a dead controller's last command
+# holds; it cannot bound the travel (the preset moves at up to 1.3 m/s: a full stroke
+# takes about 0.3 s).
+COMMAND_TIMEOUT_S = 1.0
 GAIN_V_PER_M = 10.0        # P gain of both controllers [V/m]

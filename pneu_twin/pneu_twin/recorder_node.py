@@ -20,21 +20,20 @@ run.mcap``).  Thin: it subscribes, stamps, counts and queues the bytes; a thread
   check.  Both are printed at the end; the sequence count is stored in the file as
   the ``pneu_twin.recording`` metadata record.  Several publishers on one topic at
   once (rclpy gives no publisher id) make that topic's count unknown, said so.
-- QoS: streams reliable with a keep-last history of 10 000 samples (10 s at 1 kHz,
-  so a recorder briefly starved of CPU catches up).  Setpoint topics are subscribed
-  three times so that every conventional publisher matches: reliable +
-  transient_local depth 1 (latched publishers such as ``pneu setpoint``, and the
-  current setpoint for a late recorder), reliable + volatile depth 10 (ROS's default
-  profile) and best effort + volatile depth 10 (the sensor-data profile); a sample
-  that arrives on more than one of them is recorded once.
+- QoS (:mod:`pneu_control.contract`): streams as the plant publishes them (reliable,
+  10 s of history at 1 kHz, so a recorder briefly starved of CPU catches up); setpoint
+  topics through the splitter's three subscriptions, so that every conventional
+  publisher matches; a sample that arrives on more than one is recorded once.
 - Stopping: SIGINT (Ctrl-C) and SIGTERM ask the node to stop; it first takes what
   DDS had already received by then (a recorder lagging a fast graph has a backlog in
   its reader history, which rclpy's default handlers would throw away with the
   context), then writes the file's summary and footer, so the file is complete.  A
   second signal skips the backlog.  Against SIGKILL the chunk in progress is flushed
   every ``flush_period_s`` (steady clock, 0.5 s by default), so a killed recording is
-  readable up to its last flush.  Parameters: :data:`PARAMETERS`.  A write that fails (disk full) stops the recording
+  readable up to its last flush.  A write that fails (disk full) stops the recording
   with one line and a non-zero status; the file stays readable up to its last chunk.
+
+Parameters: :data:`PARAMETERS`.
 """
 from __future__ import annotations
 
@@ -57,16 +56,16 @@ from pneu_control.parameters import ParamSpec, Range
 from pneu_control.qos import SETPOINT_INPUT_QOS, profile
 from pneu_control.runtime import StartupError, StopSignals, run
 from pneu_control.stamps import raw_stamp_ns
-from pneu_twin.bag import BagWriter, OfferedQos
+from pneu_twin.bag import BagWriter
 from pneu_twin.bag.delivery import StampGaps, TopicDelivery
 from pneu_twin.bag.queued_writer import QueuedWriter
 from pneu_twin.bag.recording_info import TopicLoss
-from pneu_twin.recording_report import format_counts
 from pneu_twin.bag.writer import COMPRESSIONS
 from pneu_twin.raw_taps import take_waiting, tap, taps_node
+from pneu_twin.recording_meta import format_counts, offered_qos
 
 TAKE_PERIOD_S = 0.01     # how often the taps are emptied [s, steady clock]
-TAKE_BATCH = 1000        # samples taken per subscription and tick at most, so every topic gets its turn
+TAKE_BATCH = 1000        # samples per subscription and tick at most: every topic gets its turn
 DEFAULT_FLUSH_PERIOD_S = 0.5
 GRAPH_CHECK_PERIOD_S = 0.5   # how often publisher counts are looked at [s]
 DRAIN_QUIET_S = 0.2      # no message for this long: the backlog is taken [s]
@@ -93,27 +92,12 @@ def subscription_qos(latched: bool) -> tuple[QoSProfile, ...]:
     return (profile(STATE_QOS),)    # reliable, volatile, the streams' depth
 
 
-def offered_qos(profile: QoSProfile) -> OfferedQos:
-    """A publisher's QoS (from graph introspection) as the bag metadata records it."""
-    return OfferedQos(
-        history=profile.history.name.lower(), depth=int(profile.depth),
-        reliability=profile.reliability.name.lower(),
-        durability=profile.durability.name.lower(),
-        deadline_ns=profile.deadline.nanoseconds, lifespan_ns=profile.lifespan.nanoseconds,
-        liveliness=profile.liveliness.name.lower(),
-        liveliness_lease_duration_ns=profile.liveliness_lease_duration.nanoseconds,
-        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
-
-
 def default_output() -> str:
     return datetime.now().strftime('pneu_%Y%m%d_%H%M%S.mcap')
 
 
 class Recorder(Node):
-    """Records the twin's topics to one MCAP file.
-
-    Parameters: :data:`PARAMETERS`.
-    """
+    """Records the twin's topics to one MCAP file (see the module docstring)."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__('pneu_recorder', **kwargs)
@@ -148,6 +132,7 @@ class Recorder(Node):
 
     @property
     def path(self):
+        """The bag being written."""
         return self.writer.writer.path
 
     def take_all(self) -> None:

@@ -50,7 +50,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from pneu_control.contract import (AXES, CLOCK_TOPIC, SETPOINT_TOPIC, TOPICS_BY_NAME,
-                                   TWIN_TOPICS, QosSpec, axis_setpoint_topic, state_topic)
+                                   TWIN_TOPICS, VIEW_STATE_TAP_QOS, VIEW_STREAM_TAP_QOS,
+                                   axis_setpoint_topic, state_topic)
 from pneu_control.logic import SetpointSplitter
 from pneu_control.node_parameters import declare
 from pneu_control.parameters import ParamSpec, Range
@@ -63,8 +64,6 @@ from pneu_twin.view.client_setpoint import (SUPPORTED_ENCODINGS, ClientChannelIn
                                             ClientSetpointError, accept, check_channel)
 from pneu_twin.view.derived import TotalTracker, stamp_ns
 
-STATE_TAP_DEPTH = 8      # A and B are at most a period apart: enough to pair them
-STREAM_TAP_DEPTH = 1     # valves, /clock: the latest only
 TAKE_MAX = 64            # samples taken per subscription and tick at most
 STATE_AXIS = {state_topic(axis): axis for axis in AXES}
 AXIS_SETPOINT = {axis_setpoint_topic(axis): axis for axis in AXES}
@@ -79,11 +78,6 @@ PARAMETERS = (
     ParamSpec('preset', str, 'paper', 'parameter set whose split and strokes bound a client '
               'setpoint'),
 )
-
-
-def tap_qos(depth: int) -> QoSProfile:
-    """Best effort, volatile, keep-last ``depth``: a reader no writer waits for."""
-    return profile(QosSpec(depth=depth, reliability='best_effort'))
 
 
 class ClientPublications(ServerListener):
@@ -178,7 +172,7 @@ class ViewNode(Node):
     def _tap_qos(topic: str) -> tuple[QoSProfile, ...]:
         if TOPICS_BY_NAME[topic].latched:
             return SETPOINT_INPUT_QOS
-        return (tap_qos(STATE_TAP_DEPTH if topic in STATE_AXIS else STREAM_TAP_DEPTH),)
+        return (profile(VIEW_STATE_TAP_QOS if topic in STATE_AXIS else VIEW_STREAM_TAP_QOS),)
 
     def _relay(self, topic: str, data: bytes) -> None:
         t_ns = stamp_ns(data)
