@@ -122,9 +122,9 @@ class StopWatchdog:
 class StopSignals:
     """SIGINT and SIGTERM as a request to stop (:meth:`done`), checked by the spin loop.
 
-    Shared by the node mains (:func:`run_node`, the plant's ``main``), the recorder
-    (:class:`pneu_twin.recorder_node.StopRequest`: a second signal only counts, so its
-    drain can skip the backlog) and the composed graph (:mod:`pneu_twin.composed`).
+    Shared by every node's main (:func:`run`; the recorder counts a second signal rather
+    than raising, so its drain can skip the backlog) and the composed graph
+    (:mod:`pneu_twin.composed`).
 
     :param name: the node's name; with it a :class:`StopWatchdog` guards the stop.
     :param signals: the signals that ask for a stop.

@@ -1,7 +1,7 @@
 """One sample that reaches several subscriptions of a topic, taken once (ROS-free).
 
 The splitter listens to ``/pneu/setpoint`` through several subscriptions (latched,
-ROS-default, best effort: :data:`pneu_control.qos.SETPOINT_INPUT_QOS`), so a
+ROS-default, best effort: :data:`pneu_control.contract.SETPOINT_INPUT_QOS`), so a
 publisher matching more than one of them delivers each sample more than once, and
 under load the copies can arrive after later samples.  Remembering only the last
 sample is then not enough: 0.1, NaN, (copy of 0.1) would apply 0.1 twice.

@@ -23,9 +23,10 @@ from typing import TYPE_CHECKING
 from pneu_control.contract import AXES, state_topic, valve_topic
 from pneu_control.stamps import stamp_ns
 
+from pneu_twin.plant_host import PlantHost
+
 if TYPE_CHECKING:
     from pneu_interfaces.msg import ValveCommand
-    from pneu_twin.plant_node import PlantNode
 
 STARTUP_REPUBLISH_S = 0.1   # state 0 is republished this often until answered [s]
 WAIT_REPORT_S = 2.0         # a wait is reported this often [s]
@@ -38,7 +39,7 @@ class LockstepScheduler:
     :param min_subscribers: matched subscriptions each state topic needs before step 0.
     """
 
-    def __init__(self, node: PlantNode, min_subscribers: int) -> None:
+    def __init__(self, node: PlantHost, min_subscribers: int) -> None:
         self._node = node
         self._min_subscribers = min_subscribers
         self._current_ns: int | None = None     # stamp of the state awaiting answers

@@ -22,9 +22,10 @@ from pneu_control.contract import AXES
 from pneu_control.logic import VALVE_CENTRE_V
 from pneu_control.stamps import stamp_ns
 
+from pneu_twin.plant_host import PlantHost
+
 if TYPE_CHECKING:
     from pneu_interfaces.msg import ValveCommand
-    from pneu_twin.plant_node import PlantNode
 
 MAX_CATCH_UP = 20           # states published at most by one late tick
 ANSWER_MEMORY = 1000        # periods a state's publication time is kept for its answers
@@ -37,7 +38,7 @@ class RealtimeScheduler:
         ``command_timeout_s``, which a parameter change may update).
     """
 
-    def __init__(self, node: PlantNode) -> None:
+    def __init__(self, node: PlantHost) -> None:
         self._node = node
         self._last_rx = {axis: None for axis in AXES}     # monotonic receipt of last valid
         self._longest_gap_s = {axis: 0.0 for axis in AXES}   # between two valid commands
