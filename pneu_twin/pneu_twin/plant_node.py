@@ -43,7 +43,7 @@ from pneu_control.graph_guard import CHECK_GRAPH, GraphGuard, is_run_id, new_run
 from pneu_control.logic import STROKE_RANGE, VALVE_CENTRE_V
 from pneu_control.node_parameters import declare
 from pneu_control.parameters import ParamSpec, Range
-from pneu_control.qos import CLOCK_QOS, STATE_QOS, VALVE_QOS, overridable, profile
+from pneu_control.qos import CLOCK_QOS, VALVE_QOS, overridable, profile
 from pneu_control.runtime import StartupError, run_node
 from pneu_control.stamps import set_stamp
 from pneu_interfaces.msg import CylinderState, ValveCommand
