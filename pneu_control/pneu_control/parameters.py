@@ -73,11 +73,6 @@ class Range:
         if reason is not None:
             raise error(reason)
 
-    def within(self, low: float | None = None, high: float | None = None) -> 'Range':
-        """This range with a bound replaced (a limit known only at run time, e.g. a stroke)."""
-        return Range(self.low if low is None else low, self.high if high is None else high,
-                     self.low_open, self.high_open)
-
 
 @dataclass(frozen=True)
 class ParamSpec:
@@ -121,14 +116,3 @@ class ParamSpec:
         if self.range is not None:
             return self.range.refusal(self.name, value)
         return None
-
-
-def refusal(specs: Sequence[ParamSpec], values: dict[str, Any]) -> str | None:
-    """The first refusal among ``values`` (name -> value) for the rows of ``specs``."""
-    by_name = {spec.name: spec for spec in specs}
-    for name, value in values.items():
-        spec = by_name.get(name)
-        reason = spec.refusal(value) if spec is not None else None
-        if reason is not None:
-            return reason
-    return None
