@@ -28,11 +28,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'tests'))
 
+from pneu_control.contract import TWIN_TOPICS  # noqa: E402
+from pneu_twin.view.channels import TOTAL_TOPIC  # noqa: E402
+
 LOCKSTEP_S = 5.0
 REALTIME_S = 5.0
 REPEATS = 2
-ALL_TOPICS = ['/pneu/setpoint', '/pneu/a/setpoint', '/pneu/b/setpoint', '/pneu/a/state',
-              '/pneu/b/state', '/pneu/a/valve', '/pneu/b/valve', '/clock', '/pneu/view/total']
+# Every twin topic and the view's own derived channel.
+ALL_TOPICS = [topic.name for topic in TWIN_TOPICS] + [TOTAL_TOPIC]
 
 
 class ReadingClient(threading.Thread):
@@ -85,7 +88,9 @@ def run_graph(sim_time: bool, duration_s: float, view: dict | None,
     time from the setpoint to the plant's exit.
     """
     from helpers.foxglove_client import server_url
-    from pneu_twin.launcher import Launcher, LatchedSetpoint, NodeSpec, graph_for_params
+    from pneu_twin.graph_wiring import NodeSpec, graph_for_params
+    from pneu_twin.launcher import Launcher
+    from pneu_twin.setpoint_client import LatchedSetpoint
     from pneu_twin.model.params import load_params
     specs = graph_for_params(load_params('paper'), 'paper', sim_time=sim_time,
                              duration_s=duration_s, wait_for_setpoint=sim_time,

@@ -18,7 +18,8 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data  # noqa: E402
 
 from pneu_control.contract import SETPOINT_TOPIC  # noqa: E402
 from pneu_interfaces.msg import Setpoint  # noqa: E402
-from pneu_twin.launcher import Launcher, graph_for_params  # noqa: E402
+from pneu_twin.graph_wiring import graph_for_params  # noqa: E402
+from pneu_twin.launcher import Launcher  # noqa: E402
 from pneu_twin.model.params import load_params  # noqa: E402
 
 from tests.helpers.graph import StateRecorder  # noqa: E402

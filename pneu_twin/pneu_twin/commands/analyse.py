@@ -15,7 +15,7 @@ from pathlib import Path
 from pneu_twin.analysis import DEFAULT_BAND, analyse_run, format_table
 from pneu_twin.analysis.bag_analysis import analyse_bag
 from pneu_twin.bag import BagError, read_run
-from pneu_twin.cli import UsageError
+from pneu_twin.commands.usage import UsageError
 from pneu_twin.commands.output import check_output_file
 
 
@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
         print(f'pneu analyse: warning: {args.bag} is truncated; analysed what was readable',
               file=sys.stderr)
     if recorded is not None:
-        from pneu_twin.plots import plot_run   # matplotlib only when plotting
+        from pneu_twin.run_plot import plot_run   # matplotlib only when plotting
         try:
             written = plot_run(recorded, analysis, args.plot)
         except OSError as error:

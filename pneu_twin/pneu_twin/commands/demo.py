@@ -12,8 +12,6 @@ import argparse
 import os
 from pathlib import Path
 
-import numpy as np
-
 # out/ is not tracked: a demo run leaves the checkout clean (bags/ ships a reference run)
 DEFAULT_OUT = Path('out/demo')
 SETPOINT_M = 0.1
@@ -37,10 +35,12 @@ def _isolate() -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from pneu_control.contract import CONTROL_PERIOD_S
+
     from . import analyse, launch
     from ..analysis import analyse_run
     from ..bag import read_run
-    from ..model.closed_loop import StepScenario, simulate
+    from ..model.closed_loop import StepScenario, position_gap, simulate
     from ..model.params import load_params
 
     if not args.out.is_dir():
@@ -52,7 +52,8 @@ def run(args: argparse.Namespace) -> int:
     print(f'pneu demo: ROS graph in lock-step sim time, 0 -> {SETPOINT_M * 1e3:.0f} mm, '
           f'paper preset, {DURATION_S:g} s, recorded to {bag}', flush=True)
     status = launch.run(argparse.Namespace(sim_time=True, params='paper', setpoint=SETPOINT_M,
-                                           duration=DURATION_S, record=str(bag), period=1e-3))
+                                           duration=DURATION_S, record=str(bag),
+                                           period=CONTROL_PERIOD_S))
     if status != 0:
         print(f'pneu demo: the graph run failed (status {status})')
         return status
@@ -70,8 +71,7 @@ def run(args: argparse.Namespace) -> int:
         print(f'pneu demo: error: the bag holds {len(recorded.a.t_s)} states of A and '
               f'{len(recorded.b.t_s)} of B; the run had {n}')
         return 1
-    gap_m = max(np.abs(recorded.a.position_m[:n] - offline.states[:n, 0]).max(),
-                np.abs(recorded.b.position_m[:n] - offline.states[:n, 5]).max())
+    gap_m = position_gap(recorded, offline).max_m
     print(f'\npneu demo: graph vs offline simulation of the same step: '
           f'largest position difference {gap_m * 1e3:.3g} mm over {n} samples')
     print(f'pneu demo: wrote {bag}, {args.out / (args.name + ".json")}, '

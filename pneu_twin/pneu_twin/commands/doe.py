@@ -24,7 +24,7 @@ import math
 import sys
 from pathlib import Path
 
-from pneu_twin.cli import UsageError
+from pneu_twin.commands.usage import UsageError
 
 DEFAULT_OUT = Path('study')
 
@@ -66,9 +66,8 @@ def _trial_numbers(text: str | None) -> tuple[int, ...] | None:
 
 
 def _check(args: argparse.Namespace) -> None:
-    from pneu_control.logic import SetpointSplitter
     from pneu_twin.model.params import ParameterError, load_params
-    from pneu_twin.model.sizes import l9_param_sets
+    from pneu_twin.study.sizes import l9_param_sets
 
     if args.jobs < 1:
         raise UsageError(f'--jobs {args.jobs} must be at least 1')
@@ -83,8 +82,7 @@ def _check(args: argparse.Namespace) -> None:
     except ParameterError as error:
         raise UsageError(str(error)) from None
     for params in sets:   # the shortest strokes bound the reachable step
-        splitter = SetpointSplitter(params.control.split_ratio_a, params.cylinder_a.stroke_m,
-                                    params.cylinder_b.stroke_m)
+        splitter = params.splitter()
         try:
             splitter.check(args.setpoint)
         except ValueError as error:
@@ -131,11 +129,11 @@ class _ProgressLine:
 def run(args: argparse.Namespace) -> int:
     _check(args)
     trials = _trial_numbers(args.trials)
-    from pneu_twin.study.doe_runner import Scenario
+    from pneu_twin.model.closed_loop import StepScenario
     from pneu_twin.study.doe_study import StudyConfig, run_study
 
     config = StudyConfig(out=args.out, params=args.params,
-                         scenario=Scenario(args.setpoint, args.duration), jobs=args.jobs,
+                         scenario=StepScenario(args.setpoint, args.duration), jobs=args.jobs,
                          trials=trials, confirm=not args.no_confirm,
                          factorial=not args.no_factorial, composed=not args.processes)
     progress = _ProgressLine()

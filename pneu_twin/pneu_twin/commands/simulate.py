@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from ..cli import UsageError
+from .usage import UsageError
 from .output import check_output_file
 from ..model.closed_loop import SimulationResult, StepScenario, simulate
 from ..model.params import ParameterError, PlantParams, load_params
@@ -56,7 +56,7 @@ def report(result: SimulationResult, band: float, as_json: bool, plot: str | Non
               '(including loading the compiled model)')
         print(format_table(analysis))
     if plot:
-        from ..plots import plot_run
+        from ..run_plot import plot_run
         plot_run(run, analysis, plot)
         if not as_json:
             print(f'plot: {plot}')

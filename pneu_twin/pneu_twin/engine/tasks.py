@@ -17,6 +17,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from pneu_control.contract import CONTROL_PERIOD_S
+
 TASK_SCHEMA = 2
 """Version of the task hash and the stored result layout; bump when either changes."""
 
@@ -43,7 +45,7 @@ class RunSpec:
     setpoint_m: float = 0.1
     duration_s: float = 5.0
     band: float = 0.02
-    period_s: float = 1e-3
+    period_s: float = CONTROL_PERIOD_S
 
     def key(self) -> list[Any]:
         """The run's inputs as plain data, for the task hash."""
@@ -164,8 +166,7 @@ def run_task(task: Task) -> list[RunOutcome]:
         raise RuntimeError('this worker runs other model code than the client (code '
                            f'fingerprint {code_fingerprint()[:12]}, task {task.fingerprint[:12]}):'
                            ' install the same pneu-twin checkout on every worker')
-    from ..analysis import analyse_run
-    from ..model.closed_loop import StepScenario, simulate_batch
+    from ..model.closed_loop import StepScenario, settling_time_s, simulate_batch
     from ..model.params import params_from_dict
 
     first = task.runs[0]
@@ -174,7 +175,7 @@ def run_task(task: Task) -> list[RunOutcome]:
                               for run in task.runs], scenario, period_s=first.period_s)
     outcomes = []
     for run, result in zip(task.runs, results):
-        settling = analyse_run(result.run(), band=run.band).steps[0].total.settling_time_s
+        settling = settling_time_s(result, run.band)
         outcomes.append(RunOutcome(
             settling_time_s=settling, settled=settling is not None,
             response_s=settling if settling is not None else run.duration_s,

@@ -16,7 +16,9 @@ from typing import Any
 
 from .doe_checks import (Confirmation, FactorialCheck, OfflineComparison, compare_with_offline,
                          factorial_check, to_plain)
-from .doe_runner import Progress, Scenario, TrialPlan, TrialResult, run_trial, run_trials
+from ..model.closed_loop import StepScenario as Scenario
+from .doe_runner import run_trial, run_trials
+from .doe_trials import Progress, TrialPlan, TrialResult
 
 FACTOR_NAMES = ('P1', 'P2', 'P3', 'P4')
 
@@ -90,7 +92,7 @@ def plan_l9(base, numbers: Sequence[int] | None = None) -> list[TrialPlan]:
     :param base: ``PlantParams`` whose sizes the levels replace.
     :param numbers: trial numbers 1-9 to keep, None for all.
     """
-    from ..model.sizes import sized_params
+    from .sizes import sized_params
     from .l9 import l9_design
 
     plans = []
@@ -110,7 +112,7 @@ def _paper_responses() -> tuple[float, ...]:
 
 def _confirm(config: StudyConfig, base, analysis, trials: Sequence[TrialResult]
              ) -> tuple[Confirmation, TrialPlan | None, TrialResult | None]:
-    from ..model.sizes import sized_params
+    from .sizes import sized_params
 
     prediction = analysis.prediction
     levels = tuple(prediction.levels)
@@ -205,5 +207,5 @@ def write_outputs(folder: Path, result: StudyResult) -> None:
                                                   allow_nan=False) + '\n')
     (folder / 'report.md').write_text(format_study_report(result), encoding='utf-8')
     if result.analysis is not None:
-        from .plots import plot_main_effects
+        from .main_effects_plot import plot_main_effects
         plot_main_effects(result.analysis, folder / 'main-effects.png')
