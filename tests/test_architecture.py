@@ -26,11 +26,14 @@ MAX_LINES = 300
 CONTRACT = REPO / 'pneu_control' / 'pneu_control' / 'contract.py'
 
 # The layers.  A core is pure computation (no ROS graph of its own to run); it never
-# imports what sits above it: the nodes, the graph launchers, the commands, the CLI.
+# imports what sits above it: the nodes, the composed graph, the commands, the CLI.
+# ``pneu_twin.launcher`` is not above: since issue 13 it is the ROS-free process
+# supervisor that a study (``study/doe_runner.py``) runs its graphs with; that it stays
+# ROS-free is checked with the cores' imports (test_cores_are_ros_free).
 CORES = ('pneu_twin.model', 'pneu_twin.analysis', 'pneu_twin.bag', 'pneu_twin.calibration',
          'pneu_twin.study', 'pneu_twin.engine', 'pneu_twin.view', 'pneu_twin.run',
          'pneu_control.logic', 'pneu_control.contract')
-ABOVE_CORES = ('pneu_twin.launcher', 'pneu_twin.composed', 'pneu_twin.commands', 'pneu_twin.cli')
+ABOVE_CORES = ('pneu_twin.composed', 'pneu_twin.commands', 'pneu_twin.cli')
 # where a topic name or a message type name may be written
 TOPIC_LITERAL = re.compile(r'^/pneu(/|$)|^/clock$')
 TYPE_LITERAL = re.compile(r'\b(pneu_interfaces|rosgraph_msgs)/msg\b')

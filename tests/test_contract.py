@@ -31,10 +31,16 @@ TOPICS = {
 
 def readme_topic_table() -> dict[str, str]:
     """topic -> type, from the README's table (a row may name several topics)."""
-    text = (REPO / 'README.md').read_text()
-    table = text.split("## Topics: the twin's contract", 1)[1].split('\n\n', 2)[1]
+    section = (REPO / 'README.md').read_text().split("## Topics: the twin's contract", 1)[1]
+    lines = section.splitlines()
+    start = next(n for n, line in enumerate(lines) if line.startswith('| topic'))
+    rows = []
+    for line in lines[start + 2:]:            # after the header and its rule
+        if not line.startswith('|'):
+            break
+        rows.append(line)
     found = {}
-    for row in table.splitlines()[2:]:        # after the header and its rule
+    for row in rows:
         names_cell, type_cell = row.split('|')[1:3]
         (msgtype,) = re.findall(r'`([^`]+)`', type_cell)
         for name in re.findall(r'`([^`]+)`', names_cell):
