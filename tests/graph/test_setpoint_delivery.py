@@ -26,6 +26,15 @@ from tests.helpers.graph import StateRecorder  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
+# What `pneu setpoint --timeout 10` may take before it is a hang: its wait for the
+# splitter's echo, then at most READERS_S for other readers to acknowledge
+# (`LatchedSetpoint.wait_applied`'s default), plus the start of a Python process with
+# rclpy and a DDS participant (measured with a 0.1 s timeout and no graph: 1.3 s idle,
+# 3.0-3.6 s beside four busy loops on two cores), with room for a starved machine.
+TIMEOUT_S = 10.0
+READERS_S = 3.0
+STARTUP_S = 10.0
+
 
 def pneu_setpoint(value: str, *extra: str) -> tuple[subprocess.CompletedProcess, float]:
     start = time.monotonic()
@@ -44,7 +53,7 @@ def test_no_splitter_is_one_line_and_status_1():
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and 'no splitter' in lines[0], done.stderr
     assert os.environ['ROS_DOMAIN_ID'] in lines[0]
-    assert took < 2 + 10, took     # the timeout plus process start-up, not a hang
+    assert took < 2 + STARTUP_S, took     # the timeout plus process start-up, not a hang
 
 
 def test_every_setpoint_under_load_is_applied_and_reported(two_busy_loops):
@@ -54,10 +63,12 @@ def test_every_setpoint_under_load_is_applied_and_reported(two_busy_loops):
         splitter = launcher['splitter']
         assert splitter.wait_for_line('reach [0,', 60.0), splitter.output()
         for value in values:
-            done, took = pneu_setpoint(value, '--timeout', '10')
+            done, took = pneu_setpoint(value, '--timeout', f'{TIMEOUT_S:g}')
             # exit 0 exactly when the splitter has it: its log is the witness
             assert done.returncode == 0, done.stderr
-            assert took < 15.0, f'{value} m took {took:.1f} s'
+            # within the command's own budgets: not a hang (a loaded machine may use
+            # most of them; 15 s flat failed at 19 s beside four busy loops)
+            assert took < TIMEOUT_S + READERS_S + STARTUP_S, f'{value} m took {took:.1f} s'
             assert splitter.wait_for_line(f'setpoint {float(value):.6g} m ->', 5.0), \
                 splitter.output()
         applied = [line for line in splitter.lines if ' m -> a ' in line]
