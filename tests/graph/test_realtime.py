@@ -7,6 +7,7 @@ each state of B (the DDS source timestamp, the plant's own system clock).
 """
 from __future__ import annotations
 
+import re
 import signal
 import time
 
@@ -36,6 +37,12 @@ CLOCK_READ_S = 0.002
 # start by the starvation throughout.
 LAG_MEDIAN_S = 0.1
 LAG_MAX_S = 0.5
+
+
+def log_stamp_ns(line: str) -> int:
+    """The system-clock time (ns) of a ROS log line ``[SEVERITY] [s.ns] [node]: ...``."""
+    seconds, nanos = re.search(r'\[(\d+)\.(\d{9})\]', line).groups()
+    return int(seconds) * 1_000_000_000 + int(nanos)
 
 
 def test_realtime_period_and_command_timeout():
@@ -83,14 +90,19 @@ def test_realtime_period_and_command_timeout():
             # ... and never far behind it
             assert np.median(lag_s) < LAG_MEDIAN_S, report
             assert lag_s.max() < LAG_MAX_S, report
-            # --- a killed controller: its valve is centred within the timeout
+            # --- a killed controller: its valve is centred within the timeout.  Timed by
+            # the plant's own log stamp (its system clock), not by when this process reads
+            # the line: beside two busy loops this process was seen starved for 2 s.
             assert not plant.wait_for_line('valve b: last command', 0)
-            t_kill = time.monotonic()
+            kill_ns = time.time_ns()
             ctrl_b.signal(signal.SIGKILL)
             assert recorder.spin_until(lambda: plant.wait_for_line('valve b: last command', 0),
-                                       5.0), plant.output()
-            detected_s = time.monotonic() - t_kill
-            assert detected_s < TIMEOUT_S + 0.5, detected_s
+                                       30.0), plant.output()
+            line = next(l for l in plant.lines if 'valve b: last command' in l)
+            detected_s = (log_stamp_ns(line) - kill_ns) * 1e-9
+            # the plant checks the age on every tick, and a tick is at most LAG_MAX_S late
+            # (asserted above); the last command came before the kill
+            assert detected_s < TIMEOUT_S + LAG_MAX_S, (detected_s, line)
             # ... and the plant keeps running: A's plant time advances 0.3 s more (by
             # stamps, not by a count of states: a starved plant rightly leaves some
             # unpublished, and this process may read them late)
@@ -99,7 +111,6 @@ def test_realtime_period_and_command_timeout():
             assert recorder.spin_until(lambda: a_arrivals[-1][0] >= resumed_ns, 5.0), \
                 plant.output()[-3000:]
             assert plant.returncode is None
-            line = next(l for l in plant.lines if 'valve b: last command' in l)
             age = float(line.split('last command ')[1].split(' s old')[0])
             assert TIMEOUT_S <= age < TIMEOUT_S + 0.05, line
     finally:
