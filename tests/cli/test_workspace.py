@@ -1,4 +1,10 @@
-"""The workspace builds from scratch and installs every declared executable the ROS way."""
+"""The workspace installs every declared executable the ROS way.
+
+Checked on the bootstrap's own build (``install/``, a symlink install that `make test`
+and CI build before the tests: from scratch on a fresh clone), and, opt-in
+(``pytest -m slow``, 45 s), on a second from-scratch build without ``--symlink-install``
+into a scratch folder, the way a user copying the workspace would build it.
+"""
 from __future__ import annotations
 
 import ast
@@ -33,6 +39,13 @@ def test_declared_scripts_parser_reads_entries(tmp_path):
     assert declared_console_scripts(setup_py) == ['plant', 'x']
 
 
+def bootstrap_install() -> Path:
+    """The workspace's own install base (scripts/bootstrap.sh builds it)."""
+    install = REPO / 'install'
+    assert (install / 'setup.bash').is_file(), 'no install/: run scripts/bootstrap.sh'
+    return install
+
+
 @pytest.fixture(scope='module')
 def fresh_install(tmp_path_factory) -> Path:
     """Build the whole workspace into a scratch build/install base, as a user would."""
@@ -46,9 +59,8 @@ def fresh_install(tmp_path_factory) -> Path:
     return base / 'install'
 
 
-@pytest.mark.parametrize('package', PYTHON_PACKAGES)
-def test_every_declared_executable_is_installed(fresh_install, package):
-    install = fresh_install / package
+def assert_executables_installed(install_base: Path, package: str) -> None:
+    install = install_base / package
     assert (install / 'share' / package / 'package.xml').is_file()
     marker = install / 'share' / 'ament_index' / 'resource_index' / 'packages' / package
     assert marker.is_file(), 'ament index marker missing: ros2 run would not find the package'
@@ -57,11 +69,23 @@ def test_every_declared_executable_is_installed(fresh_install, package):
         assert path.is_file() and os.access(path, os.X_OK), f'{package}: {exe} not at {path}'
 
 
-def test_messages_import_from_fresh_install(fresh_install):
+@pytest.mark.parametrize('package', PYTHON_PACKAGES)
+def test_every_declared_executable_is_installed(package):
+    assert_executables_installed(bootstrap_install(), package)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('package', PYTHON_PACKAGES)
+def test_every_declared_executable_is_installed_by_a_copy_build(fresh_install, package):
+    assert_executables_installed(fresh_install, package)
+
+
+def messages_import(install_base: Path) -> None:
+    """The messages import (and serialize) from ``install_base``'s pneu_interfaces."""
     env = os.environ.copy()
-    site = fresh_install / 'pneu_interfaces' / 'lib' / 'python3.11' / 'site-packages'
+    site = install_base / 'pneu_interfaces' / 'lib' / 'python3.11' / 'site-packages'
     env['PYTHONPATH'] = f"{site}{os.pathsep}{env.get('PYTHONPATH', '')}"
-    env['LD_LIBRARY_PATH'] = f"{fresh_install / 'pneu_interfaces' / 'lib'}{os.pathsep}{env.get('LD_LIBRARY_PATH', '')}"
+    env['LD_LIBRARY_PATH'] = f"{install_base / 'pneu_interfaces' / 'lib'}{os.pathsep}{env.get('LD_LIBRARY_PATH', '')}"
     code = ('import pneu_interfaces.msg as m, sys; '
             'print(m.__file__); '
             'from rclpy.serialization import serialize_message as s; '
@@ -69,6 +93,15 @@ def test_messages_import_from_fresh_install(fresh_install):
     done = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert done.stdout.startswith(str(site))
+
+
+def test_messages_import_from_the_install():
+    messages_import(bootstrap_install())
+
+
+@pytest.mark.slow
+def test_messages_import_from_a_copy_build(fresh_install):
+    messages_import(fresh_install)
 
 
 def test_demo_writes_outside_the_tracked_tree():
