@@ -240,7 +240,7 @@ def run(name: str, make_node: Callable[[], Node], args: Sequence[str] | None = N
     executor = EventsExecutor(context=node.context)
     executor.add_node(node)
     try:
-        spin_executor(executor, node.context,
+        spin_executor(executor, node,
                       AnyDone(stop, getattr(node, 'done', None), guard and guard.failed))
         if hasattr(node, 'end_run'):
             node.end_run(executor, stop)

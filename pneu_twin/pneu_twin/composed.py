@@ -25,14 +25,11 @@ Stopping, the same contract as the processes (:mod:`pneu_control.runtime`):
 - The stop watchdog is armed when that destruction begins, not at the signal: the
   recorder may need more than the watchdog's 4 s to drain and close a large bag.
 
-Executors: ``'events'`` (default, chosen by measurement) spins the graph's nodes on
-rclpy's EventsExecutor; its 7.1.6 wheels fail (``SystemError: null argument to
-internal routine``) on a subscription callback that takes the message info, which
-the recorder needs (publication sequence numbers count its losses), so the recorder
-then has a SingleThreadedExecutor of its own, run every 20 ms from a timer in the
-graph's thread (:class:`~pneu_twin.composed_spin.RecorderPump`).  ``'single'`` spins every
-node on one SingleThreadedExecutor, which rebuilds its wait set of all the nodes'
-entities for every callback (slow).
+Executors: ``'events'`` (default, chosen by measurement) spins every node, the
+recorder's too, on rclpy's EventsExecutor (the recorder's only callbacks are steady
+timers: it takes its raw taps from one, :mod:`pneu_twin.raw_taps`); ``'single'``
+spins them on one SingleThreadedExecutor, which rebuilds its wait set of all the
+nodes' entities for every callback (slow).
 
 There is no lifeline: killing this process kills every node with it.
 """
@@ -45,7 +42,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import IO, Any
 
-from pneu_twin.composed_spin import DEFAULT_EXECUTOR, RecorderPump, When, make_executor
+from pneu_twin.composed_spin import DEFAULT_EXECUTOR, make_executor
 from pneu_twin.graph_wiring import (CONTROLLER_MODULE, PLANT_MODULE, RECORDER_MODULE,
                                     SPLITTER_MODULE, NodeSpec, stop_order)
 
@@ -109,7 +106,6 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
     """
     import rclpy
     from rclpy.context import Context
-    from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
 
     from pneu_control.spinning import spin_executor
@@ -126,8 +122,6 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
     nodes: dict[str, Any] = {}     # the node classes' own attributes are used below
     setpoint = None
     spinner = None
-    recording = None
-    helper = None
     outcome = ComposedOutcome('failed')
     try:
         for spec in specs:
@@ -140,13 +134,7 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
         spinner = make_executor(executor, context)
         recorder = nodes.get('recorder')
         for node in nodes.values():
-            if node is not recorder or executor == 'single':
-                spinner.add_node(node)
-        if recorder is not None and executor != 'single':
-            helper = Node('pneu_composed_pump', context=context, enable_rosout=False,
-                          start_parameter_services=False)
-            recording = RecorderPump(recorder, helper)
-            spinner.add_node(helper)
+            spinner.add_node(node)
         if setpoint_m is not None:
             setpoint = LatchedSetpoint(setpoint_m, node_name='pneu_launch_setpoint',
                                        stamp_ns=setpoint_stamp_ns, context=context)
@@ -162,7 +150,7 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
                     or (recorder is not None and recorder.writer.error is not None))
 
         try:
-            spin_executor(spinner, context, When(finished, every=16))
+            spin_executor(spinner, next(iter(nodes.values())), _Done(finished))
         except Exception as error:     # a callback raised: this graph's nodes are unsound
             outcome.errors.append(f'a node raised: {error!r}')
             traceback.print_exc()
@@ -190,10 +178,8 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
         if setpoint is not None:
             spinner.remove_node(setpoint.node)
         if recorder is not None:
-            if recording is not None:
-                recording.stop()
             if recorder.writer.error is None:
-                drain(recorder, spinner if recording is None else recording.executor, stop)
+                drain(recorder, spinner, stop)
             try:
                 outcome.recording = recorder.conclude()
                 path, _counts, report = outcome.recording
@@ -204,16 +190,18 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
         return outcome
     finally:
         stop.cleanup_started()
-        if recording is not None:
-            recording.stop()
-            recording.executor.shutdown()
         if spinner is not None:
             spinner.shutdown()
-        if helper is not None:
-            helper.destroy_node()
         if setpoint is not None:
             setpoint.close()
         for node in nodes.values():     # the recorder's bag is closed by now
             node.destroy_node()
         rclpy.try_shutdown(context=context)
         stop.restore()
+
+
+class _Done:
+    """``done()`` from a function (the spin loop's stop test)."""
+
+    def __init__(self, test: Callable[[], bool]) -> None:
+        self.done = test
