@@ -11,7 +11,7 @@ message type or a QoS setting.
 | ``/pneu/a/setpoint``, ``/pneu/b/setpoint`` | reliable | transient_local | keep_last 1    | latched by the splitter, so a (re)started controller gets the current setpoint |
 | ``/pneu/a/state``, ``/pneu/b/state``   | reliable    | volatile        | keep_last 10000 | lock-step needs every state delivered |
 | ``/pneu/a/valve``, ``/pneu/b/valve``   | reliable    | volatile        | keep_last 10000 | lock-step advances only on an answer; an answer must not be dropped |
-| ``/clock``                             | reliable    | volatile        | keep_last 10000 | sim-time followers must see every tick (rosgraph convention is best-effort; reliable lets subscribers of either kind match) |
+| ``/clock``                             | reliable    | volatile        | keep_last 10000 | lock-step only, every :data:`CLOCK_PERIOD_S` of sim time (10 ms); rosgraph convention is best-effort, reliable lets subscribers of either kind match |
 
 Why 10000 and not 10: the handshake partners (plant, controllers) never have more
 than one sample in flight, so for them depth 1 would do; the depth is for the
@@ -165,6 +165,12 @@ SPLIT_RATIO_A = 0.9        # share of a move given to cylinder A (coarse); B get
 STROKE_A_M = 0.3           # stroke of cylinder A [m]
 STROKE_B_M = 0.2           # stroke of cylinder B [m]
 CONTROL_PERIOD_S = 1e-3    # plant publication / controller period [s]
+# A lock-step plant publishes /clock at t = 0, then every CLOCK_PERIOD_S of sim time
+# (and at a run's last state) [s]: the states carry their own stamps, which is all the
+# controllers use; /clock only moves sim-time followers' clocks (the recorder's
+# log_time, a view, ros2 tools), which ROS lets tick slower than the data.  Every step
+# cost the plant a third publication per step for no reader of the handshake.
+CLOCK_PERIOD_S = 0.01
 # Real time: a valve command older than this is stale and its valve is centred [s].  From
 # measured gaps between two commands of healthy controllers (benchmarks/bench_graph.py
 # part 4, 10 s real-time runs on the 2 shared cores, other work beside, load average

@@ -1,6 +1,7 @@
 """The plant node's lock-step scheduler: one step per pair of answers (sim time).
 
-Step k: the plant publishes ``/clock`` = t_k and the two states stamped t_k, then
+Step k: the plant publishes the two states stamped t_k (and ``/clock`` = t_k at
+t = 0, every :data:`~pneu_control.contract.CLOCK_PERIOD_S` and at the last step), then
 waits until both valves answered (``ValveCommand.state_stamp`` == t_k); it holds those
 commands for one period and integrates to k+1.  This is the loop of
 :func:`pneu_twin.model.closed_loop.simulate`, so the graph reproduces it.  A command

@@ -7,11 +7,12 @@ node clock's time at the first tick, so states, setpoints and a recorder share t
 wall clock as they would on the rig), subscribes ``/pneu/a/valve`` and
 ``/pneu/b/valve``.  Topics and QoS: :mod:`pneu_control.contract`.
 
-Modes (parameter ``mode``): ``lockstep`` (sim time; the plant owns ``/clock`` and
-steps when both valves answered the current state: :mod:`pneu_twin.plant_lockstep`)
-and ``realtime`` (a wall-clock loop with a zero-order hold and a command timeout,
-default 1 s, chosen from measured gaps: see :data:`DEFAULT_COMMAND_TIMEOUT_S`;
-:mod:`pneu_twin.plant_realtime`).  Parameters: :data:`PARAMETERS`.
+Modes (parameter ``mode``): ``lockstep`` (sim time; the plant owns ``/clock``, which
+it publishes every 10 ms of sim time, ``CLOCK_PERIOD_S``, and steps when both valves
+answered the current state: :mod:`pneu_twin.plant_lockstep`) and ``realtime`` (a
+wall-clock loop with a zero-order hold and a command timeout, default 1 s, chosen from
+measured gaps: see :data:`DEFAULT_COMMAND_TIMEOUT_S`; :mod:`pneu_twin.plant_realtime`).
+Parameters: :data:`PARAMETERS`.
 
 One twin per domain (:mod:`pneu_control.graph_guard`; parameter ``check_graph``):
 the plant checks every 0.5 s that it is the only publisher of the states (and of
@@ -37,7 +38,8 @@ from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from pneu_control.contract import (AXES, CLOCK_TOPIC, COMMAND_TIMEOUT_S, CONTROL_PERIOD_S,
+from pneu_control.contract import (AXES, CLOCK_PERIOD_S, CLOCK_TOPIC, COMMAND_TIMEOUT_S,
+                                   CONTROL_PERIOD_S,
                                    STATE_QOS as STATE_QOS_SPEC, state_topic, valve_topic)
 from pneu_control.graph_guard import CHECK_GRAPH, GraphGuard, is_run_id, new_run_id
 from pneu_control.logic import STROKE_RANGE, VALVE_CENTRE_V
@@ -120,6 +122,8 @@ class PlantNode(Node):
         for msg in self._state_msgs.values():
             msg.header.frame_id = self.run_id
         self._clock_msg = ClockMsg()
+        # /clock every CLOCK_PERIOD_S of sim time (pneu_control.contract), at least every step
+        self._clock_every = max(1, int(round(CLOCK_PERIOD_S / self.period_s)))
         state_qos = profile(STATE_QOS_SPEC, depth=int(values['state_history_depth']))
         # QoS overrides (`-p qos_overrides./pneu/a/valve.subscription.reliability:=...`) so
         # the plant can stand in for a rig whose drivers use other profiles
@@ -170,7 +174,8 @@ class PlantNode(Node):
         """Publish the plant's current reading; returns its stamp [ns]."""
         t_ns = self._stamp_origin_ns + self.plant.steps * self.period_ns
         reading = self.plant.reading()
-        if self._clock_pub is not None:
+        if self._clock_pub is not None and (self.plant.steps % self._clock_every == 0
+                                            or self.plant.steps == self.final_step):
             set_stamp(self._clock_msg.clock, t_ns)
             self._clock_pub.publish(self._clock_msg)
         for axis, value in zip(AXES, (reading.a, reading.b)):
