@@ -37,6 +37,7 @@ DISCOVERY_TRIALS = 5
 
 def pong() -> None:
     import rclpy
+    from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
 
     from pneu_control.qos import VALVE_QOS
@@ -48,8 +49,8 @@ def pong() -> None:
     node.create_subscription(ValveCommand, '/bench/out', pub.publish, VALVE_QOS)
     try:
         spin(node)
-    except KeyboardInterrupt:
-        pass
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass     # the bench's SIGINT (rclpy's default handlers shut the context down)
 
 
 def ping() -> None:
@@ -101,6 +102,8 @@ def raw_round_trips() -> float:
 
 
 COMPOSED_AIM = 5.0     # x real time at 1 ms, lock-step, composed (issue 12)
+PROCESSES_AIM = 1.5    # x real time at 1 ms, lock-step, one process per node (issue 12)
+RAW_RATIO_AIM = 0.6    # lock-step steps/s over raw round trips/s, same run (issue 12)
 
 
 def run_composed(duration_s: float, executor: str, record: bool = False) -> str:
@@ -228,8 +231,10 @@ def main(lockstep_only: bool = False) -> None:
     raw_after = raw_round_trips()
     print(f'raw round trip again, after the lock-step run: {raw_after:.0f} /s', flush=True)
     raw = (raw + raw_after) / 2
-    print(f'lock-step, {LOCKSTEP_S:g} s scenario: {rate:.0f} steps/s = {rate / raw:.2f} of the raw '
-          f'round trip (mean of both), {rate / 1000:.2f} x real time at 1 ms', flush=True)
+    print(f'lock-step, {LOCKSTEP_S:g} s scenario, processes: {rate:.0f} steps/s = '
+          f'{rate / raw:.2f} of the raw round trip (mean of both; aim >= {RAW_RATIO_AIM:g}), '
+          f'{rate / 1000:.2f} x real time at 1 ms (aim >= {PROCESSES_AIM:g}x); '
+          f'load {os.getloadavg()[0]:.2f}', flush=True)
     print(f'  {line.split("] ", 1)[-1]}')
     for executor in ('events', 'single'):
         for record in (False, True):

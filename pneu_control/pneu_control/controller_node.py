@@ -32,6 +32,7 @@ from pneu_control.node_parameters import declare
 from pneu_control.parameters import ParamSpec
 from pneu_control.qos import SETPOINT_QOS, STATE_QOS, VALVE_QOS, overridable
 from pneu_control.runtime import run_node
+from pneu_control.wire import WireError, frame_bytes, pack_command, unpack_state
 from pneu_interfaces.msg import CylinderState, Setpoint, ValveCommand
 
 PARAMETERS = (
@@ -58,15 +59,17 @@ class ControllerNode(Node):
         self._wait = values['wait_for_setpoint']
         self._setpoint_m: float | None = None
         self._waiting_logged = False
-        self._command = ValveCommand()
+        self._frame = ('', frame_bytes(''))     # the last run id answered, as CDR bytes
         # QoS overrides (`-p qos_overrides./pneu/a/state.subscription.reliability:=best_effort`)
         # let the controller meet a real rig whose transducers publish best effort
         self._valve_pub = self.create_publisher(ValveCommand, valve_topic(self.axis), VALVE_QOS,
                                                 qos_overriding_options=overridable())
         self.create_subscription(Setpoint, axis_setpoint_topic(self.axis), self._on_setpoint,
                                  SETPOINT_QOS)
+        # states in and commands out as CDR bytes (pneu_control.wire: no message objects
+        # on the lock-step hot path)
         self.create_subscription(CylinderState, state_topic(self.axis), self._on_state,
-                                 STATE_QOS, qos_overriding_options=overridable())
+                                 STATE_QOS, qos_overriding_options=overridable(), raw=True)
         self._runs = RunTracker()
         self.guard = attach_guard(self, f'controller {self.axis}',
                                   (valve_topic(self.axis), state_topic(self.axis)))
@@ -101,8 +104,13 @@ class ControllerNode(Node):
             self.get_logger().info(f'answering plant run {run_id}')
         return False
 
-    def _on_state(self, msg: CylinderState) -> None:
-        if self._other_run(msg.header.frame_id):
+    def _on_state(self, data: bytes) -> None:
+        try:
+            msg = unpack_state(data)
+        except WireError as error:
+            self.get_logger().error(f'ignored state: {error}', throttle_duration_sec=1.0)
+            return
+        if self._other_run(msg.frame_id):
             return
         if self._setpoint_m is None:
             if self._wait:
@@ -113,12 +121,11 @@ class ControllerNode(Node):
             voltage = VALVE_CENTRE_V
         else:
             voltage = float(self._controller.voltage(self._setpoint_m, msg.position))
-        cmd = self._command
-        cmd.header.stamp = msg.header.stamp
-        cmd.header.frame_id = msg.header.frame_id     # the run answered
-        cmd.state_stamp = msg.header.stamp
-        cmd.voltage = voltage
-        self._valve_pub.publish(cmd)
+        if self._frame[0] != msg.frame_id:
+            self._frame = (msg.frame_id, frame_bytes(msg.frame_id))
+        # header.stamp and state_stamp: the state's; frame id: the run answered
+        self._valve_pub.publish(pack_command(msg.stamp_ns, self._frame[1], voltage,
+                                             msg.stamp_ns))
 
 
 def main(args=None) -> int:

@@ -22,12 +22,11 @@ import time
 from typing import TYPE_CHECKING
 
 from pneu_control.contract import AXES, state_topic, valve_topic
-from pneu_control.stamps import stamp_ns
 
 from pneu_twin.plant_host import PlantHost
 
 if TYPE_CHECKING:
-    from pneu_interfaces.msg import ValveCommand
+    from pneu_control.wire import Command
 
 STARTUP_REPUBLISH_S = 0.1   # state 0 is republished this often until answered [s]
 WAIT_REPORT_S = 2.0         # a wait is reported this often [s]
@@ -94,12 +93,12 @@ class LockstepScheduler:
                 f'answer of valve {", ".join(missing)}')
             self._last_report = now
 
-    def on_valve(self, axis: str, msg: ValveCommand) -> None:
+    def on_valve(self, axis: str, msg: Command) -> None:
         """A command of ``axis``: the answer to the current state, or ignored."""
         node = self._node
         if node.done.done():
             return      # answers to the final state are not awaited
-        t_ns = stamp_ns(msg.state_stamp)
+        t_ns = msg.state_stamp_ns
         if t_ns != self._current_ns or self._answers[axis] is not None:
             if t_ns == self._accepted_ns[axis] or (t_ns == self._current_ns):
                 node.get_logger().debug(f'repeated answer of valve {axis} to {t_ns} ns')

@@ -48,6 +48,7 @@ from pneu_control.parameters import ParamSpec, Range
 from pneu_control.qos import CLOCK_QOS, VALVE_QOS, overridable, profile
 from pneu_control.runtime import StartupError, run_node
 from pneu_control.stamps import set_stamp
+from pneu_control.wire import Command, WireError, frame_bytes, pack_state, unpack_command
 from pneu_interfaces.msg import CylinderState, ValveCommand
 from pneu_twin.model.params import ParameterError, load_params
 from pneu_twin.model.plant import CommandError, Plant, check_voltage
@@ -118,9 +119,9 @@ class PlantNode(Node):
         # the identity of this run, in header.frame_id of every state; controllers echo
         # it, so a command answering another plant is recognised (graph_guard)
         self.run_id = new_run_id()
-        self._state_msgs = {axis: CylinderState() for axis in AXES}
-        for msg in self._state_msgs.values():
-            msg.header.frame_id = self.run_id
+        # states go out and commands come in as CDR bytes (pneu_control.wire: no message
+        # objects on the hot path)
+        self._frame = frame_bytes(self.run_id)
         self._clock_msg = ClockMsg()
         # /clock every CLOCK_PERIOD_S of sim time (pneu_control.contract), at least every step
         self._clock_every = max(1, int(round(CLOCK_PERIOD_S / self.period_s)))
@@ -134,8 +135,8 @@ class PlantNode(Node):
                            if self.mode == 'lockstep' else None)
         self._valve_subs = {
             axis: self.create_subscription(ValveCommand, valve_topic(axis),
-                                           lambda msg, a=axis: self._on_valve(a, msg), VALVE_QOS,
-                                           qos_overriding_options=overridable())
+                                           lambda data, a=axis: self._on_valve(a, data), VALVE_QOS,
+                                           qos_overriding_options=overridable(), raw=True)
             for axis in AXES}
         # latest valid command per axis (5 V before any)
         self.held = {axis: VALVE_CENTRE_V for axis in AXES}
@@ -179,16 +180,12 @@ class PlantNode(Node):
             set_stamp(self._clock_msg.clock, t_ns)
             self._clock_pub.publish(self._clock_msg)
         for axis, value in zip(AXES, (reading.a, reading.b)):
-            msg = self._state_msgs[axis]
-            set_stamp(msg.header.stamp, t_ns)
-            msg.position = value.position_m
-            msg.velocity = value.velocity_m_s
-            msg.pressure_cap = value.pressure_cap_pa
-            msg.pressure_rod = value.pressure_rod_pa
-            self._state_pubs[axis].publish(msg)
+            self._state_pubs[axis].publish(pack_state(
+                t_ns, self._frame, value.position_m, value.velocity_m_s, value.pressure_cap_pa,
+                value.pressure_rod_pa))
         return t_ns
 
-    def valid_voltage(self, axis: str, msg: ValveCommand) -> float | None:
+    def valid_voltage(self, axis: str, msg: Command) -> float | None:
         """The command's voltage (now held), or None if it is refused (logged)."""
         try:
             voltage = check_voltage(f'{valve_topic(axis)} voltage', msg.voltage)
@@ -215,9 +212,9 @@ class PlantNode(Node):
         self.scheduler.stop()
         # no more states; the process exits when the guard's `failed` completes
 
-    def _foreign(self, axis: str, msg: ValveCommand) -> bool:
+    def _foreign(self, axis: str, msg: Command) -> bool:
         """True (and the run stopped) when a command answers another plant's states."""
-        run = msg.header.frame_id
+        run = msg.frame_id
         if not run or run == self.run_id or not is_run_id(run):
             return False     # ours, or a client that claims no run
         what = (f'a command on {valve_topic(axis)} answers plant run {run}, not this '
@@ -228,10 +225,18 @@ class PlantNode(Node):
             self.get_logger().warning(f'ignored: {what}', throttle_duration_sec=1.0)
         return True
 
-    def _on_valve(self, axis: str, msg: ValveCommand) -> None:
-        if self.done.done() or self.conflict or self._foreign(axis, msg):
+    def _on_valve(self, axis: str, data: bytes) -> None:
+        if self.done.done() or self.conflict:
             return
-        self.scheduler.on_valve(axis, msg)
+        try:
+            msg = unpack_command(data)
+        except WireError as error:
+            self.refused_commands += 1
+            self.get_logger().error(f'refused command on {valve_topic(axis)}: {error}',
+                                    throttle_duration_sec=1.0)
+            return
+        if not self._foreign(axis, msg):
+            self.scheduler.on_valve(axis, msg)
 
     # --- the end of a run -----------------------------------------------------------
     def summary(self) -> str:

@@ -20,12 +20,11 @@ import numpy as np
 
 from pneu_control.contract import AXES
 from pneu_control.logic import VALVE_CENTRE_V
-from pneu_control.stamps import stamp_ns
 
 from pneu_twin.plant_host import PlantHost
 
 if TYPE_CHECKING:
-    from pneu_interfaces.msg import ValveCommand
+    from pneu_control.wire import Command
 
 MAX_CATCH_UP = 20           # states published at most by one late tick
 ANSWER_MEMORY = 1000        # periods a state's publication time is kept for its answers
@@ -123,10 +122,10 @@ class RealtimeScheduler:
         self._published_at.pop(old, None)
         self._answered.pop(old, None)
 
-    def on_valve(self, axis: str, msg: ValveCommand) -> None:
+    def on_valve(self, axis: str, msg: Command) -> None:
         """A command of ``axis``: held from now on if valid; its answer delay noted."""
         now = time.monotonic()
-        t_ns = stamp_ns(msg.state_stamp)
+        t_ns = msg.state_stamp_ns
         sent = self._published_at.get(t_ns)
         if sent is not None:
             seen = self._answered.setdefault(t_ns, set())
