@@ -108,6 +108,20 @@ def test_composed_and_processes_record_the_same_states_and_equal_simulate(bags, 
         np.testing.assert_array_equal(got_composed, want)
 
 
+def test_clock_ticks_every_10_ms_of_sim_time_in_both_bags(bags):
+    """/clock (contract.CLOCK_PERIOD_S): t = 0, every 10 ms and the last step, in order."""
+    from mcap_ros2.reader import read_ros2_messages
+    from pneu_control.contract import CLOCK_PERIOD_S, CLOCK_TOPIC
+    every_ns = int(round(CLOCK_PERIOD_S * 1e9))
+    want = list(range(0, N_STEPS * 10**6 + 1, every_ns))
+    for mode in ('composed', 'processes'):
+        ticks = [m.ros_msg.clock.sec * 10**9 + m.ros_msg.clock.nanosec
+                 for m in read_ros2_messages(str(bags[mode][0]), topics=[CLOCK_TOPIC])]
+        # state 0 (and so its tick) may be republished until both controllers answer it,
+        # and the recorder waits for the state readers only, so tick 0 may be missed
+        assert set(ticks) - {0} == set(want[1:]) and ticks == sorted(ticks), (mode, ticks[:5])
+
+
 def test_composed_graph_stops_cleanly_on_sigterm_and_leaves_a_complete_bag(tmp_path, reference):
     from mcap.reader import make_reader
 
