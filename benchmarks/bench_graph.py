@@ -1,11 +1,13 @@
 """Node-graph benchmark: lock-step steps/s vs the raw rclpy round trip; real-time period and delay.
 
 1. raw: a ValveCommand ping-pong between two child processes (same QoS and
-   executor as the nodes), before and after the lock-step run - the transport's own limit, measured in the run;
+   executor as the nodes, rclpy message objects), before, between and after the
+   lock-step runs - the transport's own limit, measured in the run;
 2. lock-step: the real graph (plant, two controllers, splitter; separate processes)
-   for a 5 s scenario of the 0 -> 100 mm step; steps/s from the plant's summary
-   (one step = the plant's two states out, two commands back; counted from the first
-   step, so start-up is left out); then the same nodes composed (``pneu launch
+   for a 5 s scenario of the 0 -> 100 mm step, twice, each against the raw runs
+   beside it (aims >= 0.6 of the raw round trip, >= 1.5x real time); steps/s from the
+   plant's summary (one step = the plant's two states out, two commands back; counted
+   from the first step, so start-up is left out); then the same nodes composed (``pneu launch
    --composed``: one process, one executor), with the EventsExecutor and with the
    SingleThreadedExecutor, without and with the recorder; aim >= 5x real time;
 3. real time: the same graph with the 1 ms wall-clock loop for 3 s; the plant's
@@ -30,6 +32,7 @@ import time
 
 RAW_S = 3.0
 LOCKSTEP_S = 5.0
+LOCKSTEP_RUNS = 2       # multi-process lock-step runs, each between two raw runs
 REALTIME_S = 3.0
 REALTIME_TIMEOUT_S = 10.0
 DISCOVERY_TRIALS = 5
@@ -224,25 +227,31 @@ def main(lockstep_only: bool = False) -> None:
     lease = claim_domain()
     os.environ.update(lease.env())
     print(f'load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores', flush=True)
-    raw = raw_round_trips()
-    print(f'raw rclpy round trip between two processes: {raw:.0f} /s', flush=True)
-    line = run_graph(True, LOCKSTEP_S)
-    rate = steps_per_s(line)
-    raw_after = raw_round_trips()
-    print(f'raw round trip again, after the lock-step run: {raw_after:.0f} /s', flush=True)
-    raw = (raw + raw_after) / 2
-    print(f'lock-step, {LOCKSTEP_S:g} s scenario, processes: {rate:.0f} steps/s = '
-          f'{rate / raw:.2f} of the raw round trip (mean of both; aim >= {RAW_RATIO_AIM:g}), '
-          f'{rate / 1000:.2f} x real time at 1 ms (aim >= {PROCESSES_AIM:g}x); '
-          f'load {os.getloadavg()[0]:.2f}', flush=True)
-    print(f'  {line.split("] ", 1)[-1]}')
+    # raw, lock-step, raw, lock-step, raw: each lock-step run against the mean of the
+    # raw runs just before and after it (the load of other work swings within minutes)
+    raws = [raw_round_trips()]
+    print(f'raw rclpy round trip between two processes: {raws[0]:.0f} /s', flush=True)
+    rates = []
+    for _ in range(LOCKSTEP_RUNS):
+        line = run_graph(True, LOCKSTEP_S)
+        rates.append(steps_per_s(line))
+        raws.append(raw_round_trips())
+        raw = (raws[-2] + raws[-1]) / 2
+        print(f'lock-step, {LOCKSTEP_S:g} s scenario, processes: {rates[-1]:.0f} steps/s = '
+              f'{rates[-1] / raw:.2f} of the raw round trip ({raws[-2]:.0f} and {raws[-1]:.0f} '
+              f'/s before and after; aim >= {RAW_RATIO_AIM:g}), {rates[-1] / 1000:.2f} x real '
+              f'time at 1 ms (aim >= {PROCESSES_AIM:g}x); load {os.getloadavg()[0]:.2f}',
+              flush=True)
+        print(f'  {line.split("] ", 1)[-1]}')
+    rate = sum(rates) / len(rates)
+    raw = sum(raws) / len(raws)
     for executor in ('events', 'single'):
         for record in (False, True):
             composed = steps_per_s(run_composed(LOCKSTEP_S, executor, record))
             print(f'lock-step composed ({executor} executor{", with the recorder" if record else ""}): '
                   f'{composed:.0f} steps/s = {composed / 1000:.2f} x real time at 1 ms '
-                  f'(aim >= {COMPOSED_AIM:g}x), {composed / rate:.2f}x the processes, '
-                  f'{composed / raw:.2f} of the raw round trip; load {os.getloadavg()[0]:.2f}',
+                  f'(aim >= {COMPOSED_AIM:g}x), {composed / rate:.2f}x the processes (mean), '
+                  f'{composed / raw:.2f} of the raw round trip (mean); load {os.getloadavg()[0]:.2f}',
                   flush=True)
     if lockstep_only:
         return
