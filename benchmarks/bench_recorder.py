@@ -4,9 +4,9 @@
    (``/pneu/a|b/state``, ``/pneu/a|b/valve``, ``/clock``, the twin's QoS) as fast as
    it can for ``--seconds``; the recorder (``pneu record``, pinned to CPU 0) records
    them.  Sustained rate = messages written / the span of their receive times.  Two
-   baselines measured in the same run: the graph's own rate (5 streams x 1 kHz =
-   5,000 msg/s) and a bare rclpy subscriber of the same topics that only counts
-   (SingleThreadedExecutor, raw): what a recorder costs beyond taking the messages.
+   baselines measured in the same run: the graph's own rate (4 streams x 1 kHz and
+   ``/clock`` at 100 Hz = 4,100 msg/s) and a bare rclpy subscriber of the same topics
+   that only counts (SingleThreadedExecutor, raw): what a recorder costs beyond taking the messages.
    Lost = the recorder's own count (gaps in publication sequence numbers).
 2. load (``--load``; about 80 s): a 60 s real-time ``pneu launch --record`` with two
    busy loops (``python -c 'while 1: pass'``) beside it and a setpoint every 6 s;
@@ -31,7 +31,9 @@ from pneu_control.contract import (CLOCK_TOPIC, SETPOINT_A_TOPIC, SETPOINT_TOPIC
                                    STATE_B_TOPIC, VALVE_A_TOPIC, VALVE_B_TOPIC)
 
 STREAMS = (STATE_A_TOPIC, STATE_B_TOPIC, VALVE_A_TOPIC, VALVE_B_TOPIC, CLOCK_TOPIC)
-GRAPH_RATE = 5 * 1000.0        # the graph's message rate: 5 streams at 1 kHz [msg/s]
+# the graph's message rate at 1 kHz: 4 streams every step, /clock every 10 ms [msg/s]
+# (the benchmark's publisher still sends all five flat out: a harder load)
+GRAPH_RATE = 4 * 1000.0 + 100.0
 
 
 def _types():
