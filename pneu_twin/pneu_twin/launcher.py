@@ -62,7 +62,8 @@ class NodeProcess:
     """A running node: its process and the lines it printed."""
 
     def __init__(self, spec: ProcessSpec, out: IO[str] | None, env: Mapping[str, str] | None,
-                 lifeline_fd: int | None = None, prefix: bool = True) -> None:
+                 lifeline_fd: int | None = None, prefix: bool = True,
+                 stdin: bool = False) -> None:
         self.spec = spec
         self.name = spec.name
         self.lines: list[str] = []
@@ -75,6 +76,7 @@ class NodeProcess:
             child_env.update(lifeline_env(lifeline_fd))
         self.proc = subprocess.Popen(
             spec.argv(lifeline=lifeline_fd is not None), stdout=subprocess.PIPE,
+            stdin=subprocess.PIPE if stdin else None,
             stderr=subprocess.STDOUT, text=True, bufsize=1, env=child_env,
             start_new_session=True, pass_fds=() if lifeline_fd is None else (lifeline_fd,))
         self._reader = threading.Thread(target=self._pump, name=f'log-{self.name}', daemon=True)
@@ -98,6 +100,17 @@ class NodeProcess:
     @property
     def returncode(self) -> int | None:
         return self.proc.poll()
+
+    def send(self, line: str) -> bool:
+        """Write one line to the process's standard input (a :class:`Launcher` with
+        ``stdin=True``); False when the process no longer reads it."""
+        assert self.proc.stdin is not None, 'started without stdin=True'
+        try:
+            self.proc.stdin.write(line.rstrip('\n') + '\n')
+            self.proc.stdin.flush()
+            return True
+        except (BrokenPipeError, ValueError):
+            return False
 
     def output(self) -> str:
         with self._cond:
@@ -150,13 +163,16 @@ class Launcher:
     :param env: environment of the children (default: this process's).
     :param prefix: prefix each line shown with ``[name]`` (off for a child that
         prefixes its own lines, such as a whole graph in one process).
+    :param stdin: give each child a pipe as standard input (:meth:`NodeProcess.send`),
+        for a child that takes requests (:mod:`pneu_twin.graph_worker`).
     """
 
     def __init__(self, out: IO[str] | None = sys.stdout, env: Mapping[str, str] | None = None,
-                 prefix: bool = True) -> None:
+                 prefix: bool = True, stdin: bool = False) -> None:
         self.out = out
         self.env = env
         self.prefix = prefix
+        self.stdin = stdin
         self.nodes: dict[str, NodeProcess] = {}
         self._lifeline: tuple[int, int] | None = None   # (read, write) ends of the pipe
 
@@ -172,7 +188,7 @@ class Launcher:
             self._lifeline = os.pipe()     # both ends close-on-exec; the read end is passed
         for spec in specs:
             self.nodes[spec.name] = NodeProcess(spec, self.out, self.env, self._lifeline[0],
-                                                self.prefix)
+                                                self.prefix, self.stdin)
 
     def __getitem__(self, name: str) -> NodeProcess:
         return self.nodes[name]

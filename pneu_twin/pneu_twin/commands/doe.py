@@ -51,6 +51,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='skip the 81-run offline full-factorial check')
     # For tests and quick looks: a subset of trials gives no analysis.
     parser.add_argument('--trials', default=None, help=argparse.SUPPRESS)
+    # The benchmark's baseline: each composed graph in a child process of its own, as
+    # before the long-lived workers (issue 12).
+    parser.add_argument('--process-per-trial', action='store_true', help=argparse.SUPPRESS)
 
 
 def _trial_numbers(text: str | None) -> tuple[int, ...] | None:
@@ -135,7 +138,8 @@ def run(args: argparse.Namespace) -> int:
     config = StudyConfig(out=args.out, params=args.params,
                          scenario=StepScenario(args.setpoint, args.duration), jobs=args.jobs,
                          trials=trials, confirm=not args.no_confirm,
-                         factorial=not args.no_factorial, composed=not args.processes)
+                         factorial=not args.no_factorial, composed=not args.processes,
+                         per_trial_process=args.process_per_trial)
     progress = _ProgressLine()
     progress.stage(f'L9 study in {args.out}: {len(trials) if trials else 9} trials through the '
                    f'{"graph (a process per node)" if args.processes else "composed graph"}, '

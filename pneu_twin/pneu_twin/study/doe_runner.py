@@ -2,15 +2,19 @@
 
 Each trial is the twin's graph (:func:`pneu_twin.graph_wiring.graph_for_params`:
 plant, controllers, splitter, recorder, lock-step sim time, so the run is
-deterministic) run by :func:`pneu_twin.graph_run.run_graph` in a child process that
-the supervisor (:class:`pneu_twin.launcher.Launcher`) starts, watches and stops, with
-its own ``ROS_DOMAIN_ID`` claimed by :func:`pneu_twin.domain.claim_domain`.  By
-default the graph is composed (every node in that one child process, one executor;
-the same bag to the bit, several times faster); ``composed=False`` runs one process
-per node under it.  A child process rather than a graph in this one: the rclpy
-context takes its domain from the environment of the process, so two trials in
-parallel need two processes anyway; and a trial that hangs or crashes cannot take the
-study with it.
+deterministic) run by :func:`pneu_twin.graph_run.run_graph` on its own
+``ROS_DOMAIN_ID``, claimed by :func:`pneu_twin.domain.claim_domain` for the trial.
+Where it runs:
+
+- composed (default), in a long-lived worker process per job
+  (:mod:`.doe_workers`, :mod:`pneu_twin.graph_worker`): every node in that process,
+  one executor, a fresh rclpy context per trial joined to the trial's domain; the
+  worker's start-up (Python, rclpy, numba) is paid once per job, not per trial;
+- ``per_trial_process=True``: composed in a child process of its own per trial
+  (the path before issue 12, kept as the benchmark's baseline);
+- ``composed=False``: one process per node, under a child process per trial.
+
+Not in this process: a trial that hangs or crashes cannot take the study with it.
 
 Files per trial, in the study folder (``KEY`` = ``trial-N`` or ``confirmation``;
 their records are :mod:`.doe_trials`):
@@ -48,53 +52,13 @@ from typing import TYPE_CHECKING
 
 import yaml
 
+from .doe_graphs import in_child, in_worker, last_error, trial_graph, trial_timeout_s
 from .doe_trials import (IncompleteBag, Progress, TrialPlan, TrialResult, analyse_bag,
                          load_finished, params_hash, trial_paths)
 
 if TYPE_CHECKING:   # annotations only: the model's import costs numba's start-up
-    from ..domain import DomainLease
-    from ..launcher import ModuleProcess
     from ..model.closed_loop import StepScenario
-
-
-def trial_timeout_s(scenario: StepScenario) -> float:
-    """Wall-time limit of one graph run [s]: generous, the machine may be loaded.
-
-    A lock-step run takes ~1.7 s of wall time per simulated second on an idle
-    2-core machine, plus ~3 s to start the five node processes.
-    """
-    return 60.0 + 20.0 * scenario.duration_s
-
-
-def _trial_graph(paths: Mapping[str, Path], plan: TrialPlan, scenario: StepScenario,
-                 composed: bool) -> ModuleProcess:
-    """The trial's graph as one supervised process: what ``pneu launch --sim-time
-    --params KEY.yaml --setpoint M --duration S --period P --record KEY.mcap`` runs.
-
-    :raises ValueError: parameters the model refuses, or a setpoint beyond their reach
-        (the one-line message names the field and the allowed range).
-    """
-    from pneu_control.logic import SetpointSplitter
-
-    from ..graph_run import FIRST_INSTANT_NS, host_process
-    from ..graph_wiring import graph_for_params
-    from ..model.params import params_from_dict
-
-    params = params_from_dict(dict(plan.params))
-    SetpointSplitter(params.control.split_ratio_a, params.cylinder_a.stroke_m,
-                     params.cylinder_b.stroke_m).check(scenario.setpoint_m)
-    specs = graph_for_params(params, str(paths['yaml']), sim_time=True,
-                             duration_s=scenario.duration_s, wait_for_setpoint=True,
-                             record=str(paths['mcap']),
-                             plant_parameters={'period_s': scenario.period_s})
-    return host_process(specs, setpoint_m=scenario.setpoint_m,
-                        setpoint_stamp_ns=FIRST_INSTANT_NS, composed=composed)
-
-
-# A graph asked to stop (timeout, interrupt) stops its nodes in order first: this
-# long before the supervisor sends SIGTERM [s].
-STOP_GRACE_S = 15.0
-
+    from .doe_workers import WorkerPool
 
 MAX_ATTEMPTS = 3
 """Graph runs per trial: a bag with samples lost by DDS is recorded again, up to this
@@ -102,7 +66,8 @@ many runs in all (the lock-step run is deterministic, so a rerun is the same run
 
 
 def run_trial(folder: Path, plan: TrialPlan, scenario: StepScenario,
-              composed: bool = True, cancel: threading.Event | None = None) -> TrialResult:
+              composed: bool = True, cancel: threading.Event | None = None,
+              pool: WorkerPool | None = None) -> TrialResult:
     """Run one trial through the graph (unless finished before) and analyse its bag.
 
     Never raises for a trial's own failure: the result says what went wrong.
@@ -110,6 +75,8 @@ def run_trial(folder: Path, plan: TrialPlan, scenario: StepScenario,
     :param composed: the graph's nodes in one process (else one process per node);
         the bag is the same either way, so a finished trial resumes in both.
     :param cancel: once set, a running graph is stopped and the trial fails.
+    :param pool: the workers a composed graph runs in; None: a child process for the
+        trial (the graph composed in it, or a process per node under it).
     """
     finished = load_finished(folder, plan, scenario)
     if finished is not None:
@@ -121,7 +88,8 @@ def run_trial(folder: Path, plan: TrialPlan, scenario: StepScenario,
         return TrialResult(plan.key, plan.levels, False, number=plan.number,
                            error=f'cannot write {paths["yaml"]}: {error.strerror or error}')
     for attempt in range(1, MAX_ATTEMPTS + 1):
-        result = _attempt(paths, plan, scenario, attempt, composed, cancel)
+        result = _attempt(paths, plan, scenario, attempt, composed, cancel,
+                          pool if composed else None)
         if not isinstance(result, IncompleteBag):
             return result
     return TrialResult(plan.key, plan.levels, False, number=plan.number, attempts=MAX_ATTEMPTS,
@@ -129,10 +97,9 @@ def run_trial(folder: Path, plan: TrialPlan, scenario: StepScenario,
 
 
 def _attempt(paths: Mapping[str, Path], plan: TrialPlan, scenario: StepScenario,
-             attempt: int, composed: bool = True,
-             cancel: threading.Event | None = None) -> TrialResult | IncompleteBag:
+             attempt: int, composed: bool = True, cancel: threading.Event | None = None,
+             pool: WorkerPool | None = None) -> TrialResult | IncompleteBag:
     from ..domain import claim_domain
-    from ..launcher import Launcher
 
     digest = params_hash(plan.params, scenario)
     failed = lambda error, wall_s=0.0: TrialResult(  # noqa: E731
@@ -141,32 +108,26 @@ def _attempt(paths: Mapping[str, Path], plan: TrialPlan, scenario: StepScenario,
     for stale in (paths['result.json'], paths['mcap']):
         stale.unlink(missing_ok=True)   # the recorder refuses to overwrite a bag
     try:
-        graph = _trial_graph(paths, plan, scenario, composed)
+        graph = trial_graph(paths, plan, scenario, composed)
     except ValueError as error:      # ParameterError included
         return failed(f'{error} (parameters: {paths["yaml"]})')
     timeout_s = trial_timeout_s(scenario)
     lease = claim_domain()
     start = time.monotonic()
     try:
-        with open(paths['log'], 'a' if attempt > 1 else 'w') as log, \
-                Launcher(out=log, env=_trial_env(lease), prefix=False) as supervisor:
-            supervisor.start([graph])
-            outcome = 'timeout'
-            while (outcome == 'timeout' and time.monotonic() - start < timeout_s
-                   and not (cancel is not None and cancel.is_set())):
-                outcome = supervisor.wait(until=graph.name, timeout_s=0.5)
-            if outcome == 'timeout':
-                supervisor.stop(STOP_GRACE_S)
-                if cancel is not None and cancel.is_set():
-                    return failed('interrupted', time.monotonic() - start)
-                return failed(f'no end after {timeout_s:.0f} s of wall time '
-                              f'(log: {paths["log"]})', time.monotonic() - start)
-            status = supervisor[graph.name].returncode
+        run = in_worker if pool is not None else in_child
+        status = run(graph, paths['log'], attempt > 1, lease, timeout_s, cancel, pool)
     finally:
         lease.release()
     wall_s = time.monotonic() - start
+    if status in ('interrupted', 'timeout'):
+        return failed('interrupted' if status == 'interrupted' else
+                      f'no end after {timeout_s:.0f} s of wall time (log: {paths["log"]})',
+                      wall_s)
+    if isinstance(status, str):     # the worker died: what it said
+        return failed(f'the graph worker died: {status} (log: {paths["log"]})', wall_s)
     if status != 0:
-        return failed(f'the graph exited with status {status}: {_last_error(paths["log"])} '
+        return failed(f'the graph exited with status {status}: {last_error(paths["log"])} '
                       f'(log: {paths["log"]})', wall_s)
     try:
         result = analyse_bag(plan, paths['mcap'], scenario, wall_s, digest, attempt)
@@ -180,27 +141,10 @@ def _attempt(paths: Mapping[str, Path], plan: TrialPlan, scenario: StepScenario,
     return result
 
 
-def _trial_env(lease: DomainLease) -> dict[str, str]:
-    """The graph's environment: this process's, on the trial's own domain."""
-    import os
-    return {**os.environ, **lease.env()}
-
-
-def _last_error(log: Path) -> str:
-    """The most telling line of a failed run's log, for a one-line report."""
-    try:
-        lines = [line.strip() for line in log.read_text().splitlines() if line.strip()]
-    except OSError:
-        return 'no log'
-    for line in reversed(lines):
-        if 'error' in line.lower() or 'died' in line:
-            return line
-    return lines[-1] if lines else 'empty log'
-
-
 def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario, jobs: int = 1,
                on_progress: Callable[[Progress], None] | None = None,
-               composed: bool = True) -> list[TrialResult]:
+               composed: bool = True, pool: WorkerPool | None = None,
+               per_trial_process: bool = False) -> list[TrialResult]:
     """Run ``plans`` with up to ``jobs`` graphs at once; results in plan order.
 
     :param folder: the study folder (must exist).
@@ -208,6 +152,10 @@ def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario,
     :param on_progress: called (from worker threads, one at a time) at the start and
         after each trial.
     :param composed: each graph in one process (default), else one process per node.
+    :param pool: the workers composed graphs run in (kept open for the caller's next
+        runs); None: a pool of ``jobs`` workers for these trials, closed at the end.
+    :param per_trial_process: a composed graph in a child process of its own per
+        trial instead of a worker (the path before issue 12; the benchmark's baseline).
     """
     if jobs < 1:
         raise ValueError(f'jobs = {jobs!r} must be >= 1')
@@ -234,8 +182,15 @@ def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario,
 
     cancel = threading.Event()   # the graphs run in sessions of their own: no Ctrl-C
 
+    own_pool = None
+    if composed and not per_trial_process and pool is None:
+        from .doe_workers import WorkerPool
+        pool = own_pool = WorkerPool(jobs)
+    if per_trial_process or not composed:
+        pool = None
+
     def work(index: int) -> None:
-        result = run_trial(folder, plans[index], scenario, composed, cancel)
+        result = run_trial(folder, plans[index], scenario, composed, cancel, pool)
         with lock:
             results[index] = result
             if result.wall_s > 0:
@@ -253,14 +208,20 @@ def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario,
             else:
                 results[index] = finished
                 report(finished)
-    with ThreadPoolExecutor(max_workers=jobs, thread_name_prefix='trial') as pool:
-        futures = [pool.submit(work, index) for index in to_run]
-        try:
-            for future in futures:
-                future.result()
-        except BaseException:        # interrupted: stop the running graphs, start no more
-            cancel.set()
-            for future in futures:
-                future.cancel()
-            raise
+    try:
+        if pool is not None and to_run:
+            pool.prestart(min(jobs, len(to_run)))   # their start-ups overlap
+        with ThreadPoolExecutor(max_workers=jobs, thread_name_prefix='trial') as threads:
+            futures = [threads.submit(work, index) for index in to_run]
+            try:
+                for future in futures:
+                    future.result()
+            except BaseException:    # interrupted: stop the running graphs, start no more
+                cancel.set()
+                for future in futures:
+                    future.cancel()
+                raise
+    finally:
+        if own_pool is not None:
+            own_pool.close()
     return [results[index] for index in range(len(plans))]

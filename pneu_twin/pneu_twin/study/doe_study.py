@@ -19,6 +19,7 @@ from .doe_checks import (Confirmation, FactorialCheck, OfflineComparison, compar
 from ..model.closed_loop import StepScenario as Scenario
 from .doe_runner import run_trial, run_trials
 from .doe_trials import Progress, TrialPlan, TrialResult
+from .doe_workers import WorkerPool
 
 FACTOR_NAMES = ('P1', 'P2', 'P3', 'P4')
 
@@ -38,6 +39,9 @@ class StudyConfig:
     :param factorial: run the 81-combination offline check.
     :param composed: each graph's nodes in one process (``pneu launch --composed``);
         False: one process per node (``pneu doe --processes``).
+    :param per_trial_process: a composed graph in a child process of its own per
+        trial, not in a long-lived worker per job (the path before issue 12, kept as
+        the benchmark's baseline).
     """
 
     out: Path
@@ -48,6 +52,7 @@ class StudyConfig:
     confirm: bool = True
     factorial: bool = True
     composed: bool = True
+    per_trial_process: bool = False
 
 
 @dataclass(frozen=True)
@@ -110,8 +115,8 @@ def _paper_responses() -> tuple[float, ...]:
     return tuple(runs[0] for runs in read_taguchi_csv(paper_table_iv_path()).responses)
 
 
-def _confirm(config: StudyConfig, base, analysis, trials: Sequence[TrialResult]
-             ) -> tuple[Confirmation, TrialPlan | None, TrialResult | None]:
+def _confirm(config: StudyConfig, base, analysis, trials: Sequence[TrialResult],
+             pool: WorkerPool | None) -> tuple[Confirmation, TrialPlan | None, TrialResult | None]:
     from .sizes import sized_params
 
     prediction = analysis.prediction
@@ -125,7 +130,7 @@ def _confirm(config: StudyConfig, base, analysis, trials: Sequence[TrialResult]
                             error_s=trial.response_s - prediction.response,
                             source=f'trial {trial.number} of the design'), None, None
     plan = TrialPlan('confirmation', levels, sized_params(base, levels, 'confirmation').to_dict())
-    result = run_trial(config.out, plan, config.scenario, config.composed)
+    result = run_trial(config.out, plan, config.scenario, config.composed, pool=pool)
     if not result.ok:
         return Confirmation(**common, measured_s=None, settled=False, error_s=None,
                             source='graph run', failure=result.error), plan, result
@@ -144,13 +149,24 @@ def run_study(config: StudyConfig, on_progress: Callable[[Progress], None] | Non
     :param on_stage: told in words what starts next (for the command's stderr).
     """
     from ..model.params import load_params
-    from .taguchi import analyse_taguchi
 
     config.out.mkdir(parents=True, exist_ok=True)
     base = load_params(config.params)
     plans = list(plans) if plans is not None else plan_l9(base, config.trials)
+    # the workers serve the trials and then the confirmation run
+    with WorkerPool(config.jobs) as pool:
+        return _run_study(config, base, plans, on_progress, on_stage,
+                          pool if config.composed and not config.per_trial_process else None)
+
+
+def _run_study(config: StudyConfig, base, plans: list[TrialPlan],
+               on_progress: Callable[[Progress], None] | None,
+               on_stage: Callable[[str], None], pool: WorkerPool | None) -> StudyResult:
+    from .taguchi import analyse_taguchi
+
     trials = run_trials(config.out, plans, config.scenario, config.jobs, on_progress,
-                        composed=config.composed)
+                        composed=config.composed, pool=pool,
+                        per_trial_process=config.per_trial_process)
     failures = [f'{t.key}: {t.error}' for t in trials if not t.ok]
     notes = [f'{t.key} did not settle within {config.scenario.duration_s:g} s: its response is '
              f'censored at the run duration (a lower bound)' for t in trials if t.ok and not t.settled]
@@ -165,7 +181,7 @@ def run_study(config: StudyConfig, on_progress: Callable[[Progress], None] | Non
                                    factor_names=FACTOR_NAMES)
         if config.confirm:
             on_stage('confirmation run at the predicted optimum')
-            confirmation, plan, result = _confirm(config, base, analysis, ordered)
+            confirmation, plan, result = _confirm(config, base, analysis, ordered, pool)
             if result is not None:
                 params_by_key[plan.key] = plan.params
                 trials.append(result)

@@ -1,0 +1,180 @@
+"""Long-lived graph workers for the study's trials: one process per job, graph after graph.
+
+ROS-free (the graphs run in :mod:`pneu_twin.graph_worker`, a child process under the
+supervisor, :class:`pneu_twin.launcher.Launcher`).  A worker pays Python's, rclpy's
+and the model's start-up once; each trial then costs only its graph (a child forked
+from the warm worker, on the trial's own leased domain, with fresh nodes and its own
+bag).  A worker that dies, hangs past the trial's time limit or is interrupted is
+stopped and dropped; the next trial starts a fresh one.
+"""
+from __future__ import annotations
+
+import json
+import os
+import queue
+import threading
+import time
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..launcher import Launcher, ModuleProcess
+
+WORKER_MODULE = 'pneu_twin.graph_worker'
+WORKER_NAME = 'graph-worker'
+# the worker's protocol lines (pneu_twin.graph_worker.READY / REPLY; not imported:
+# that module is the ROS side)
+READY = 'pneu-graph-worker: ready'
+REPLY = 'pneu-graph-worker: reply '
+POLL_S = 0.2    # how often a waiting trial looks at its cancel flag [s]
+CLOSE_WAIT_S = 5.0   # an idle worker told to end (end of its input) has this long [s]
+
+
+@dataclass(frozen=True)
+class WorkerOutcome:
+    """How one graph run in a worker ended.
+
+    :param ended: ``'done'`` (the graph ran and stopped; see ``status``),
+        ``'died'`` (the worker ended without a reply), ``'timeout'``, ``'interrupted'``.
+    :param status: the graph's exit status (:func:`pneu_twin.graph_run.run_graph`)
+        when done, else the worker's exit status if it ended, else None.
+    :param output: the worker's own output lines when it died (import errors), else ''.
+    """
+
+    ended: str
+    status: int | None = None
+    output: str = ''
+
+
+def worker_env() -> dict[str, str]:
+    """A worker's environment: this process's, discovery on localhost, and no
+    ``ROS_DOMAIN_ID`` (each graph's child sets its trial's leased domain)."""
+    env = {key: value for key, value in os.environ.items() if key != 'ROS_DOMAIN_ID'}
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    return env
+
+
+class GraphWorker:
+    """One :mod:`pneu_twin.graph_worker` process and its supervisor."""
+
+    def __init__(self) -> None:
+        self._launcher = Launcher(out=None, env=worker_env(), prefix=False, stdin=True)
+        self._launcher.start([ModuleProcess(WORKER_NAME, WORKER_MODULE)])
+        self._process = self._launcher[WORKER_NAME]
+        self._seq = 0
+
+    @property
+    def alive(self) -> bool:
+        return self._process.returncode is None
+
+    def run(self, graph: Mapping[str, Any], domain_id: int, log: Path, append: bool,
+            timeout_s: float, cancel: threading.Event | None = None) -> WorkerOutcome:
+        """Run one graph (a :func:`pneu_twin.graph_run.host_process` description) on
+        ``domain_id`` with its output in ``log``; wait for its end, at most ``timeout_s``
+        [s] of wall time (start-up of a fresh worker included).
+
+        A timeout or an interrupt stops the worker (its graph stops cleanly first).
+        """
+        self._seq += 1
+        marker = f'{REPLY}{{"seq": {self._seq},'
+        request = {'seq': self._seq, 'graph': dict(graph), 'domain_id': domain_id,
+                   'log': str(log), 'append': append}
+        deadline = time.monotonic() + timeout_s
+        if not self._process.send(json.dumps(request)):
+            return self._died()
+        while not self._process.wait_for_line(marker, POLL_S):
+            if not self.alive:
+                if self._process.wait_for_line(marker, 0.0):   # replied, then ended
+                    break
+                return self._died()
+            if cancel is not None and cancel.is_set():
+                self.stop()
+                return WorkerOutcome('interrupted')
+            if time.monotonic() > deadline:
+                self.stop()
+                return WorkerOutcome('timeout')
+        line = next(text for text in reversed(self._process.output().splitlines())
+                    if text.startswith(marker))
+        return WorkerOutcome('done', int(json.loads(line[len(REPLY):])['status']))
+
+    def _died(self) -> WorkerOutcome:
+        self._process.join_output()
+        lines = [line for line in self._process.output().splitlines()
+                 if line and line != READY and not line.startswith(REPLY)]
+        return WorkerOutcome('died', self._process.returncode, '\n'.join(lines[-20:]))
+
+    def stop(self, grace_s: float = 15.0) -> None:
+        """End the worker: a running graph stops cleanly (SIGINT), an idle worker exits."""
+        self._launcher.stop(grace_s)
+
+    def close(self) -> None:
+        """End an idle worker by closing its input, then make sure it is gone."""
+        stdin = self._process.proc.stdin
+        if stdin is not None and not stdin.closed:
+            try:
+                stdin.close()
+            except BrokenPipeError:
+                pass
+        try:
+            self._process.proc.wait(CLOSE_WAIT_S)
+        except Exception:     # subprocess.TimeoutExpired: the supervisor stops it
+            pass
+        self._launcher.stop()
+
+
+class WorkerPool:
+    """Workers for up to ``size`` trials at once, started on demand (or ahead, with
+    :meth:`prestart`) and reused trial after trial.  Thread-safe."""
+
+    def __init__(self, size: int) -> None:
+        if size < 1:
+            raise ValueError(f'size = {size!r} must be >= 1')
+        self.size = size
+        self._idle: queue.SimpleQueue[GraphWorker] = queue.SimpleQueue()
+        self._all: list[GraphWorker] = []
+        self._lock = threading.Lock()
+        self._closed = False
+
+    def prestart(self, count: int) -> None:
+        """Start ``count`` workers now (at most ``size``), so their start-up overlaps."""
+        with self._lock:
+            for _ in range(max(0, min(count, self.size) - len(self._all))):
+                worker = GraphWorker()
+                self._all.append(worker)
+                self._idle.put(worker)
+
+    @contextmanager
+    def worker(self) -> Iterator[GraphWorker]:
+        """An idle worker (a new one when none is idle), back to the pool afterwards
+        if it is still alive."""
+        try:
+            worker = self._idle.get_nowait()
+        except queue.Empty:
+            worker = GraphWorker()
+            with self._lock:
+                self._all.append(worker)
+        try:
+            yield worker
+        finally:
+            with self._lock:
+                if worker.alive and not self._closed:
+                    self._idle.put(worker)
+                else:
+                    self._all.remove(worker)
+                    worker.stop()
+
+    def close(self) -> None:
+        """End every worker (idle ones by closing their input)."""
+        with self._lock:
+            self._closed = True
+            workers, self._all = self._all, []
+        for worker in workers:
+            worker.close()
+
+    def __enter__(self) -> WorkerPool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
