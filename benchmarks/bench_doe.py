@@ -1,15 +1,28 @@
-"""`pneu doe` benchmark: the nine L9 trials through ROS (5 s each), composed (the
-default: each graph one process) with 1 and 2 jobs against one process per node
-(`--processes`, the baseline) with 2 jobs, and the 81-run offline full-factorial check.
-Aim (issue 12): the nine trials composed in under 20 s.
+"""`pneu doe` benchmark: the nine L9 trials through ROS (5 s each), in four ways, in
+one run so that the ratios compare like with like on a shared machine:
+
+- ``workers``: composed graphs in long-lived warm workers (the default since issue
+  12), with 1 and 2 jobs;
+- ``per-trial``: composed graphs, each in a fresh child process of its own (the path
+  before issue 12: ``--process-per-trial``), 2 jobs: the baseline of the aim's ratio;
+- ``processes``: one process per node (``--processes``), 2 jobs;
+
+and the 81-run offline full-factorial check.  Aim (issue 12): the nine trials
+composed in under 20 s.  Every mode's bags are compared with the first mode's,
+state by state (positions, velocities, pressures of A and B at every sample).
 
 Each `pneu doe` runs in a fresh temporary folder (nothing to resume) with
 --no-confirm --no-factorial, so the figure is the trials alone (graph runs, bag
-analysis, the Taguchi analysis and the offline comparison of the nine).  The
-machine's load is printed too: on 2 cores, 2 jobs x 5 node processes compete.
+analysis, the Taguchi analysis and the offline comparison of the nine), from the
+command's start to its exit.  The load average is printed beside every figure:
+on 2 cores shared with other work the absolute times are noisy; the ratios within
+one run are what counts.
+
+``python benchmarks/bench_doe.py [--modes workers-2,per-trial-2,...]``
 """
 from __future__ import annotations
 
+import argparse
 import os
 import subprocess
 import sys
@@ -18,6 +31,12 @@ import time
 from pathlib import Path
 
 DURATION_S = 5.0
+AIM_S = 20.0
+# name: (jobs, extra pneu doe flags)
+MODES = {'workers-1': (1, ()), 'workers-2': (2, ()),
+         'per-trial-2': (2, ('--process-per-trial',)), 'processes-2': (2, ('--processes',))}
+DEFAULT_MODES = ('workers-2', 'workers-1', 'per-trial-2', 'processes-2')
+BASELINE = 'per-trial-2'
 
 
 def _isolate() -> object | None:
@@ -31,27 +50,39 @@ def _isolate() -> object | None:
     return lease
 
 
-AIM_S = 20.0
+def time_doe(folder: Path, jobs: int, flags: tuple[str, ...]) -> tuple[float, int]:
+    """Wall time [s] and exit status of one ``pneu doe`` of the nine trials."""
+    start = time.monotonic()
+    done = subprocess.run([sys.executable, '-m', 'pneu_twin.cli', 'doe', '--out', str(folder),
+                           '--jobs', str(jobs), '--duration', str(DURATION_S),
+                           '--no-confirm', '--no-factorial', *flags],
+                          capture_output=True, text=True, env=os.environ.copy())
+    wall_s = time.monotonic() - start
+    if done.returncode != 0:
+        print(done.stderr[-2000:], file=sys.stderr)
+    return wall_s, done.returncode
 
 
-def time_doe(jobs: int, processes: bool = False) -> tuple[float, int]:
-    with tempfile.TemporaryDirectory(prefix='bench-doe-') as folder:
-        start = time.monotonic()
-        done = subprocess.run([sys.executable, '-m', 'pneu_twin.cli', 'doe', '--out', folder,
-                               '--jobs', str(jobs), '--duration', str(DURATION_S),
-                               '--no-confirm', '--no-factorial']
-                              + (['--processes'] if processes else []),
-                              capture_output=True, text=True, env=os.environ.copy())
-        wall_s = time.monotonic() - start
-        if done.returncode != 0:
-            print(done.stderr[-2000:], file=sys.stderr)
-        return wall_s, done.returncode
+def same_states(first: Path, other: Path) -> bool:
+    """Every trial's bag in ``other`` holds ``first``'s states, sample for sample."""
+    import numpy as np
+
+    from pneu_twin.bag import read_run
+
+    for n in range(1, 10):
+        a, b = read_run(first / f'trial-{n}.mcap'), read_run(other / f'trial-{n}.mcap')
+        for axis in ('a', 'b'):
+            x, y = getattr(a, axis), getattr(b, axis)
+            for name in ('t_s', 'position_m', 'velocity_m_s', 'pressure_cap_pa', 'pressure_rod_pa'):
+                if not np.array_equal(getattr(x, name), getattr(y, name)):
+                    return False
+    return True
 
 
 def time_factorial() -> float:
+    from pneu_twin.model.closed_loop import StepScenario as Scenario
     from pneu_twin.model.params import load_params
     from pneu_twin.study.doe_checks import factorial_check
-    from pneu_twin.model.closed_loop import StepScenario as Scenario
 
     base = load_params('paper')
     factorial_check(base, (3, 3, 1, 2), Scenario(0.1, 0.01))   # compile / warm up
@@ -65,23 +96,46 @@ def time_factorial() -> float:
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--modes', default=','.join(DEFAULT_MODES),
+                        help=f'comma-separated, of {", ".join(MODES)}')
+    parser.add_argument('--no-factorial', action='store_true')
+    args = parser.parse_args()
+    modes = [m for m in args.modes.split(',') if m]
+    unknown = [m for m in modes if m not in MODES]
+    if unknown:
+        parser.error(f'--modes: unknown {unknown}; known: {list(MODES)}')
     _isolate()
     print(f'load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores', flush=True)
-    time_factorial()
-    walls = {}
-    for jobs, processes in ((1, False), (2, False), (2, True)):
-        wall_s, status = time_doe(jobs, processes)
-        walls[jobs, processes] = wall_s
-        mode = 'a process per node (--processes)' if processes else 'composed'
-        aim = '' if processes else f' (aim < {AIM_S:g} s)'
-        print(f'pneu doe, 9 trials x {DURATION_S:g} s through ROS, {mode}, --jobs {jobs}: '
-              f'{wall_s:.1f} s wall{aim} ({wall_s / 9:.1f} s per trial)'
-              f'{"" if status == 0 else f"; EXIT {status}"}; load average now '
-              f'{os.getloadavg()[0]:.2f}', flush=True)
-    best = min(walls[1, False], walls[2, False])
-    print(f'composed vs processes (2 jobs each): {walls[2, True] / walls[2, False]:.2f}x the speed; '
-          f'best composed {best:.1f} s (aim < {AIM_S:g} s); 2 jobs composed vs 1: '
-          f'{walls[1, False] / walls[2, False]:.2f}x')
+    if not args.no_factorial:
+        time_factorial()
+    walls: dict[str, float] = {}
+    with tempfile.TemporaryDirectory(prefix='bench-doe-') as root:
+        folders = {mode: Path(root) / mode for mode in modes}
+        for mode in modes:
+            jobs, flags = MODES[mode]
+            load = os.getloadavg()[0]
+            wall_s, status = time_doe(folders[mode], jobs, flags)
+            walls[mode] = wall_s
+            aim = f' (aim < {AIM_S:g} s)' if mode.startswith('workers') else ''
+            same = ('' if mode == modes[0] or status != 0 else
+                    f'; states {"identical to" if same_states(folders[modes[0]], folders[mode]) else "DIFFER from"} {modes[0]}')
+            print(f'pneu doe, 9 trials x {DURATION_S:g} s, {mode} (--jobs {jobs} '
+                  f'{" ".join(flags)}): {wall_s:.1f} s wall{aim}, {wall_s / 9:.1f} s per trial'
+                  f'{"" if status == 0 else f"; EXIT {status}"}{same}; load average '
+                  f'{load:.1f} before, {os.getloadavg()[0]:.1f} after', flush=True)
+    ok = [m for m in walls if m.startswith('workers')]
+    if ok:
+        best = min(ok, key=walls.__getitem__)
+        print(f'best composed: {best} {walls[best]:.1f} s (aim < {AIM_S:g} s: '
+              f'{"met" if walls[best] < AIM_S else "not met"})'
+              + (f'; {walls[BASELINE] / walls[best]:.2f}x the speed of {BASELINE} '
+                 '(a child process per trial, the path before issue 12)'
+                 if BASELINE in walls else '')
+              + (f'; {walls["processes-2"] / walls[best]:.2f}x the speed of processes-2'
+                 if 'processes-2' in walls else ''))
+    if 'workers-1' in walls and 'workers-2' in walls:
+        print(f'workers: 2 jobs {walls["workers-1"] / walls["workers-2"]:.2f}x the speed of 1')
 
 
 if __name__ == '__main__':

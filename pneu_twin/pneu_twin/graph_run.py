@@ -11,9 +11,10 @@ asked, 1 when a node died (or failed to start) or another twin shares the ROS do
 Two ways to run the same nodes: one process each under the supervisor
 (:class:`pneu_twin.launcher.Launcher`), or composed in this process
 (:func:`pneu_twin.composed.run_composed`).  A study that runs graphs in parallel,
-each in its own ROS domain, runs each through ``python -m pneu_twin.graph_run
-GRAPH_JSON`` under the supervisor (:func:`host_process`): the rclpy context takes its
-domain from its process's environment.
+each in its own ROS domain, runs each as :func:`main` of a :func:`host_process`
+description in a process of its own, whose environment names the domain: ``python -m
+pneu_twin.graph_run GRAPH_JSON`` under the supervisor, or a child forked by a warm
+:mod:`pneu_twin.graph_worker` (``pneu doe``'s default: no start-up per trial).
 """
 from __future__ import annotations
 

@@ -151,12 +151,24 @@ def run_study(config: StudyConfig, on_progress: Callable[[Progress], None] | Non
     from ..model.params import load_params
 
     config.out.mkdir(parents=True, exist_ok=True)
-    base = load_params(config.params)
-    plans = list(plans) if plans is not None else plan_l9(base, config.trials)
     # the workers serve the trials and then the confirmation run
     with WorkerPool(config.jobs) as pool:
+        uses_pool = config.composed and not config.per_trial_process
+        if uses_pool:
+            # their start-up (seconds) overlaps the planning's imports (pyDOE3: seconds)
+            pool.prestart(min(config.jobs, _unfinished(config, plans)))
+        base = load_params(config.params)
+        plans = list(plans) if plans is not None else plan_l9(base, config.trials)
         return _run_study(config, base, plans, on_progress, on_stage,
-                          pool if config.composed and not config.per_trial_process else None)
+                          pool if uses_pool else None)
+
+
+def _unfinished(config: StudyConfig, plans: Sequence[TrialPlan] | None) -> int:
+    """Trials without a result file yet (before planning: by their keys), the most
+    that can need a graph run; the exact check (hashes) is the runner's."""
+    keys = ([plan.key for plan in plans] if plans is not None else
+            [f'trial-{n}' for n in (config.trials or range(1, 10))])
+    return sum(not (config.out / f'{key}.result.json').is_file() for key in keys)
 
 
 def _run_study(config: StudyConfig, base, plans: list[TrialPlan],

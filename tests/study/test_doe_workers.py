@@ -1,0 +1,138 @@
+"""`pneu doe`'s long-lived graph workers: the same bags as a fresh process per trial,
+one worker process for trial after trial, and clean stops (cancel, Ctrl-C, a worker
+killed mid-trial).  Real graphs over real DDS, 1 s trials, bags read back.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import psutil
+import pytest
+
+from pneu_twin.bag import read_run
+from pneu_twin.model.closed_loop import StepScenario
+from pneu_twin.model.params import load_params
+from pneu_twin.study.doe_runner import run_trial, run_trials
+from pneu_twin.study.doe_study import plan_l9
+from pneu_twin.study.doe_workers import WorkerPool
+
+pytestmark = pytest.mark.ros
+
+SCENARIO = StepScenario(0.1, 1.0)
+STARTED = 'publishing state 0'    # the plant's line once the lock-step run begins
+FIELDS = ('t_s', 'position_m', 'velocity_m_s', 'pressure_cap_pa', 'pressure_rod_pa')
+
+
+def _wait_for(predicate, timeout_s: float, what: str) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        assert time.monotonic() < deadline, f'timed out waiting for {what}'
+        time.sleep(0.05)
+
+
+def _log_says(path, text: str) -> bool:
+    return path.is_file() and text in path.read_text(errors='replace')
+
+
+def _running(process: psutil.Process) -> bool:
+    try:
+        return process.is_running() and process.status() != psutil.STATUS_ZOMBIE
+    except psutil.NoSuchProcess:
+        return False
+
+
+def _states(bag) -> dict[str, np.ndarray]:
+    run = read_run(bag)
+    return {f'{axis}.{name}': getattr(getattr(run, axis), name)
+            for axis in ('a', 'b') for name in FIELDS}
+
+
+def test_workers_record_the_bags_a_process_per_trial_records(tmp_path):
+    """Two trials in one worker, one after the other, against each in a fresh child
+    process: every state of every sample identical; the worker process is reused."""
+    plans = plan_l9(load_params('paper'), (2, 3))
+    for side in ('workers', 'child'):
+        (tmp_path / side).mkdir()
+    with WorkerPool(1) as pool:
+        pool.prestart(1)
+        (worker,) = pool._all
+        new = run_trials(tmp_path / 'workers', plans, SCENARIO, pool=pool)
+        assert pool._all == [worker] and worker.alive     # the same process ran both
+    old = run_trials(tmp_path / 'child', plans, SCENARIO, per_trial_process=True)
+    assert all(r.ok for r in new + old), [r.error for r in new + old]
+    for plan, a, b in zip(plans, new, old):
+        assert (a.settling_time_s, a.final_a_m, a.final_b_m, a.samples) == \
+            (b.settling_time_s, b.final_a_m, b.final_b_m, b.samples)
+        got, want = (_states(tmp_path / side / f'{plan.key}.mcap') for side in ('workers', 'child'))
+        assert len(got['a.t_s']) == SCENARIO.samples
+        for name in want:
+            assert np.array_equal(got[name], want[name]), name
+        log = (tmp_path / 'workers' / f'{plan.key}.log').read_text()
+        assert '[recorder] wrote' in log and 'scenario done' in log   # its own log
+
+
+def test_a_cancelled_trial_stops_cleanly_and_leaves_a_complete_bag(tmp_path):
+    plan = plan_l9(load_params('paper'), (1,))[0]
+    long_run = StepScenario(0.1, 60.0)
+    cancel = threading.Event()
+    paths = tmp_path / f'{plan.key}.log', tmp_path / f'{plan.key}.mcap'
+    with WorkerPool(1) as pool:
+        watcher = threading.Thread(target=lambda: (
+            _wait_for(lambda: _log_says(paths[0], STARTED), 120, 'the run to start'),
+            cancel.set()))
+        watcher.start()
+        result = run_trial(tmp_path, plan, long_run, cancel=cancel, pool=pool)
+        watcher.join()
+        assert pool._all == []          # an interrupted worker is not reused
+    assert not result.ok and result.error == 'interrupted'
+    run = read_run(paths[1])            # closed with its footer: readable
+    assert 0 < len(run.a.t_s) < long_run.samples
+    assert '[recorder] wrote' in paths[0].read_text()
+
+
+def test_a_worker_killed_mid_trial_fails_that_trial_and_the_next_runs(tmp_path):
+    first, second = plan_l9(load_params('paper'), (1, 2))
+    log = tmp_path / f'{first.key}.log'
+    with WorkerPool(1) as pool:
+        pool.prestart(1)
+        (worker,) = pool._all
+        pid = worker._process.proc.pid
+        children: list[psutil.Process] = []
+        killer = threading.Thread(target=lambda: (
+            _wait_for(lambda: _log_says(log, STARTED), 120, 'the run to start'),
+            children.extend(psutil.Process(pid).children()),
+            os.kill(pid, signal.SIGKILL)))
+        killer.start()
+        failed = run_trial(tmp_path, first, SCENARIO, pool=pool)
+        killer.join()
+        after = run_trial(tmp_path, second, SCENARIO, pool=pool)
+    assert not failed.ok and 'graph worker died' in failed.error, failed.error
+    assert not (tmp_path / f'{first.key}.result.json').exists()
+    assert after.ok and after.samples == SCENARIO.samples
+    (orphan,) = children
+    # the trial's child got the parent-death signal and stopped: nothing left running
+    _wait_for(lambda: not _running(orphan), 30, 'the orphaned child to end')
+
+
+def test_ctrl_c_stops_pneu_doe_and_its_workers(tmp_path):
+    command = [sys.executable, '-m', 'pneu_twin.cli', 'doe', '--out', str(tmp_path),
+               '--trials', '1', '--duration', '60', '--jobs', '1']
+    doe = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for(lambda: _log_says(tmp_path / 'trial-1.log', STARTED), 180, 'the run to start')
+        family = psutil.Process(doe.pid).children(recursive=True)
+        assert family, 'no worker process'
+        doe.send_signal(signal.SIGINT)
+        assert doe.wait(60) == 130, doe.stderr.read()
+    finally:
+        if doe.poll() is None:
+            doe.kill()
+    _wait_for(lambda: not any(_running(p) for p in family), 30, 'the workers to end')
+    assert '[recorder] wrote' in (tmp_path / 'trial-1.log').read_text()
+    assert not (tmp_path / 'trial-1.result.json').exists()
