@@ -22,9 +22,10 @@ The protocol, one JSON object per line:
 - stdout: :data:`READY` once warm, then after each graph ``REPLY {"seq": n,
   "status": s}`` with the child's exit status (128 + N for a child killed by signal N).
 
-Stopping: the supervisor signals the whole process group, so a running child gets
-the signal itself (a clean stop: its bag is closed complete) and this process waits
-for it, replies, and exits with its status.  A signal while idle ends this process
+Stopping: a stop signal to this process while a child runs is passed on to the
+child (in a process group of its own, so it gets each signal once), whose graph then
+stops cleanly (its bag is closed complete); this process waits for it, replies, and
+exits with its status.  A signal while idle ends this process
 at once (status 130, 129 for SIGHUP).  End of stdin: exit 0.  A child whose worker
 died gets SIGTERM from the kernel (parent-death signal), as a node whose launcher died.
 """
@@ -41,19 +42,30 @@ STOP_EXIT = {signal.SIGINT: 130, signal.SIGTERM: 130, signal.SIGHUP: 129}
 
 
 class _Stops:
-    """This process's stop signals: end at once while idle, wait for the child while
-    one runs (it got the same signal from the supervisor)."""
+    """This process's stop signals: end at once while idle; while a child runs, pass
+    the signal on to it (its clean stop) and wait for it."""
 
     def __init__(self) -> None:
-        self.child_running = False
+        self.child: int | None = None   # 0 while forking
         self.seen: int | None = None
+        self.pending: int | None = None    # a signal that came while forking
         for signum in STOP_EXIT:
             signal.signal(signum, self._handle)
 
     def _handle(self, signum: int, _frame: object) -> None:
         self.seen = STOP_EXIT[signal.Signals(signum)]
-        if not self.child_running:
+        if self.child is None:
             raise SystemExit(self.seen)
+        if self.child == 0:
+            self.pending = signum
+        else:
+            self.forward(signum)
+
+    def forward(self, signum: int) -> None:
+        try:
+            os.kill(self.child, signum)
+        except ProcessLookupError:
+            pass
 
 
 def warm_up() -> None:
@@ -72,12 +84,19 @@ def warm_up() -> None:
     Plant(load_params('paper')).step(VALVE_CENTRE_V, VALVE_CENTRE_V)
 
 
-def _child(request: dict) -> None:
-    """The forked child: the trial's graph, its output in its log; never returns."""
+def _child(request: dict, stops: _Stops) -> None:
+    """The forked child: the trial's graph, its output in its log; never returns.
+
+    In a process group of its own, so a signal to the worker's group reaches it once,
+    passed on by the worker (a second stop signal means "stop now" to the recorder).
+    """
     status = 1
     try:
         for signum in STOP_EXIT:     # until the graph installs its own stop handling
             signal.signal(signum, signal.default_int_handler)
+        os.setpgid(0, 0)
+        if stops.seen is not None:   # a signal came before the handlers above
+            raise KeyboardInterrupt
         from pneu_twin.lifeline import set_parent_death_signal
         set_parent_death_signal()
         if os.getppid() != request['_worker_pid']:
@@ -108,14 +127,17 @@ def run_request(request: dict, stops: _Stops) -> int:
     sys.stdout.flush()
     sys.stderr.flush()
     request = {**request, '_worker_pid': os.getpid()}
-    stops.child_running = True
+    stops.child = 0      # forking: a signal now is passed on once the pid is known
     try:
         pid = os.fork()
         if pid == 0:
-            _child(request)
+            _child(request, stops)
+        stops.child = pid
+        if stops.pending is not None:
+            stops.forward(stops.pending)
         _pid, code = os.waitpid(pid, 0)
     finally:
-        stops.child_running = False
+        stops.child = None
     return os.waitstatus_to_exitcode(code) if os.WIFEXITED(code) else 128 + os.WTERMSIG(code)
 
 

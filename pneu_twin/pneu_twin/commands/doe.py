@@ -68,10 +68,8 @@ def _trial_numbers(text: str | None) -> tuple[int, ...] | None:
     return numbers
 
 
-def _check(args: argparse.Namespace) -> None:
-    from pneu_twin.model.params import ParameterError, load_params
-    from pneu_twin.study.sizes import l9_param_sets
-
+def _check_options(args: argparse.Namespace) -> None:
+    """The options' own ranges (cheap: before anything starts)."""
     if args.jobs < 1:
         raise UsageError(f'--jobs {args.jobs} must be at least 1')
     if not (math.isfinite(args.duration) and args.duration > 0):
@@ -80,6 +78,14 @@ def _check(args: argparse.Namespace) -> None:
         raise UsageError(f'--setpoint {args.setpoint!r} must be a positive number of metres')
     if args.out.exists() and not args.out.is_dir():
         raise UsageError(f'--out {args.out} exists and is not a folder')
+
+
+def _check_params(args: argparse.Namespace) -> None:
+    """The base parameters and every L9 trial's reach of the setpoint (imports the
+    model and pyDOE3: seconds)."""
+    from pneu_twin.model.params import ParameterError, load_params
+    from pneu_twin.study.sizes import l9_param_sets
+
     try:
         sets = l9_param_sets(load_params(args.params))
     except ParameterError as error:
@@ -130,8 +136,21 @@ class _ProgressLine:
 
 
 def run(args: argparse.Namespace) -> int:
-    _check(args)
+    _check_options(args)
     trials = _trial_numbers(args.trials)
+    from pneu_twin.study.doe_trials import unfinished
+    from pneu_twin.study.doe_workers import WorkerPool
+
+    with WorkerPool(args.jobs) as pool:
+        if not (args.processes or args.process_per_trial):
+            # the workers' start-up (seconds) overlaps this process's imports and checks
+            keys = [f'trial-{n}' for n in (trials or range(1, 10))]
+            pool.prestart(min(args.jobs, unfinished(args.out, keys)))
+        _check_params(args)
+        return _run(args, trials, pool)
+
+
+def _run(args: argparse.Namespace, trials: tuple[int, ...] | None, pool) -> int:
     from pneu_twin.model.closed_loop import StepScenario
     from pneu_twin.study.doe_study import StudyConfig, run_study
 
@@ -144,7 +163,7 @@ def run(args: argparse.Namespace) -> int:
     progress.stage(f'L9 study in {args.out}: {len(trials) if trials else 9} trials through the '
                    f'{"graph (a process per node)" if args.processes else "composed graph"}, '
                    f'{args.duration:g} s each, {args.jobs} at a time')
-    result = run_study(config, on_progress=progress, on_stage=progress.stage)
+    result = run_study(config, on_progress=progress, on_stage=progress.stage, pool=pool)
     if args.json:
         print((args.out / 'study.json').read_text(), end='')
     else:

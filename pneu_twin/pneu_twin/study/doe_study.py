@@ -18,7 +18,7 @@ from .doe_checks import (Confirmation, FactorialCheck, OfflineComparison, compar
                          factorial_check, to_plain)
 from ..model.closed_loop import StepScenario as Scenario
 from .doe_runner import run_trial, run_trials
-from .doe_trials import Progress, TrialPlan, TrialResult
+from .doe_trials import Progress, TrialPlan, TrialResult, unfinished
 from .doe_workers import WorkerPool
 
 FACTOR_NAMES = ('P1', 'P2', 'P3', 'P4')
@@ -141,34 +141,36 @@ def _confirm(config: StudyConfig, base, analysis, trials: Sequence[TrialResult],
 
 def run_study(config: StudyConfig, on_progress: Callable[[Progress], None] | None = None,
               plans: Sequence[TrialPlan] | None = None,
-              on_stage: Callable[[str], None] = lambda text: None) -> StudyResult:
+              on_stage: Callable[[str], None] = lambda text: None,
+              pool: WorkerPool | None = None) -> StudyResult:
     """Run (or resume) the study and write its files.
 
     :param plans: the trials to run instead of :func:`plan_l9`'s (tests); each must
         be an L9 trial (``number`` set) for the analysis to use it.
     :param on_stage: told in words what starts next (for the command's stderr).
+    :param pool: the workers of the composed graphs (the caller's, started early and
+        closed by it); None: a pool of ``config.jobs`` for this call.
     """
     from ..model.params import load_params
 
     config.out.mkdir(parents=True, exist_ok=True)
+    if pool is None:
+        with WorkerPool(config.jobs) as own:
+            return run_study(config, on_progress, plans, on_stage, own)
+    uses_pool = config.composed and not config.per_trial_process
+    if uses_pool:
+        # their start-up (seconds) overlaps the planning's imports (pyDOE3: seconds)
+        pool.prestart(min(config.jobs, unfinished(config.out, trial_keys(config, plans))))
+    base = load_params(config.params)
+    plans = list(plans) if plans is not None else plan_l9(base, config.trials)
     # the workers serve the trials and then the confirmation run
-    with WorkerPool(config.jobs) as pool:
-        uses_pool = config.composed and not config.per_trial_process
-        if uses_pool:
-            # their start-up (seconds) overlaps the planning's imports (pyDOE3: seconds)
-            pool.prestart(min(config.jobs, _unfinished(config, plans)))
-        base = load_params(config.params)
-        plans = list(plans) if plans is not None else plan_l9(base, config.trials)
-        return _run_study(config, base, plans, on_progress, on_stage,
-                          pool if uses_pool else None)
+    return _run_study(config, base, plans, on_progress, on_stage, pool if uses_pool else None)
 
 
-def _unfinished(config: StudyConfig, plans: Sequence[TrialPlan] | None) -> int:
-    """Trials without a result file yet (before planning: by their keys), the most
-    that can need a graph run; the exact check (hashes) is the runner's."""
-    keys = ([plan.key for plan in plans] if plans is not None else
+def trial_keys(config: StudyConfig, plans: Sequence[TrialPlan] | None = None) -> list[str]:
+    """The file keys of the trials ``config`` (or ``plans``) will run, before planning."""
+    return ([plan.key for plan in plans] if plans is not None else
             [f'trial-{n}' for n in (config.trials or range(1, 10))])
-    return sum(not (config.out / f'{key}.result.json').is_file() for key in keys)
 
 
 def _run_study(config: StudyConfig, base, plans: list[TrialPlan],

@@ -121,6 +121,12 @@ def trial_paths(folder: Path, key: str) -> dict[str, Path]:
     return {ext: folder / f'{key}.{ext}' for ext in ('yaml', 'mcap', 'log', 'result.json')}
 
 
+def unfinished(folder: Path, keys: list[str]) -> int:
+    """How many of the trials ``keys`` have no result file in ``folder`` yet: the most
+    that can need a graph run (before planning; :func:`load_finished` checks hashes)."""
+    return sum(not trial_paths(folder, key)['result.json'].is_file() for key in keys)
+
+
 def load_finished(folder: Path, plan: TrialPlan, scenario: StepScenario) -> TrialResult | None:
     """The stored result of ``plan`` if its bag exists and its hash matches, else None."""
     paths = trial_paths(folder, plan.key)

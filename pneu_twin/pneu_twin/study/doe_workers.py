@@ -109,8 +109,17 @@ class GraphWorker:
         """End the worker: a running graph stops cleanly (SIGINT), an idle worker exits."""
         self._launcher.stop(grace_s)
 
+    @property
+    def ready(self) -> bool:
+        """Warm: its imports are done (it said :data:`READY`)."""
+        return self._process.wait_for_line(READY, 0.0)
+
     def close(self) -> None:
-        """End an idle worker by closing its input, then make sure it is gone."""
+        """End an idle worker by closing its input (one still warming up is stopped at
+        once), then make sure it is gone."""
+        if not self.ready:
+            self.stop()
+            return
         stdin = self._process.proc.stdin
         if stdin is not None and not stdin.closed:
             try:
@@ -149,9 +158,8 @@ class WorkerPool:
     def worker(self) -> Iterator[GraphWorker]:
         """An idle worker (a new one when none is idle), back to the pool afterwards
         if it is still alive."""
-        try:
-            worker = self._idle.get_nowait()
-        except queue.Empty:
+        worker = self._take_idle()
+        if worker is None:
             worker = GraphWorker()
             with self._lock:
                 self._all.append(worker)
@@ -164,6 +172,19 @@ class WorkerPool:
                 else:
                     self._all.remove(worker)
                     worker.stop()
+
+    def _take_idle(self) -> GraphWorker | None:
+        """An idle worker that is still alive (dead ones are dropped), or None."""
+        while True:
+            try:
+                worker = self._idle.get_nowait()
+            except queue.Empty:
+                return None
+            if worker.alive:
+                return worker
+            with self._lock:
+                self._all.remove(worker)
+            worker.stop()
 
     def close(self) -> None:
         """End every worker (idle ones by closing their input)."""
