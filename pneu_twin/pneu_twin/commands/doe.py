@@ -10,7 +10,8 @@ DIR/study.json, DIR/report.md and DIR/main-effects.png; prints the report (or th
 JSON with --json); progress goes to stderr.
 
 Each graph runs composed (its nodes in one process, one executor: `pneu launch
---composed`); --processes runs one process per node instead (the same bags).
+--composed`), forked per trial from a warm worker process per job (no start-up per
+trial); --processes runs one process per node instead (the same bags).
 Trials run up to --jobs at a time, each graph in its own ROS_DOMAIN_ID.  Rerun with
 the same DIR to resume: a trial whose bag and result match its parameters is not run
 again.  A trial that does not settle within the run counts as the run duration
@@ -23,8 +24,12 @@ import argparse
 import math
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pneu_twin.commands.usage import UsageError
+
+if TYPE_CHECKING:
+    from pneu_twin.study.doe_workers import WorkerPool
 
 DEFAULT_OUT = Path('study')
 
@@ -150,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
         return _run(args, trials, pool)
 
 
-def _run(args: argparse.Namespace, trials: tuple[int, ...] | None, pool) -> int:
+def _run(args: argparse.Namespace, trials: tuple[int, ...] | None, pool: WorkerPool) -> int:
     from pneu_twin.model.closed_loop import StepScenario
     from pneu_twin.study.doe_study import StudyConfig, run_study
 

@@ -6,10 +6,10 @@ deterministic) run by :func:`pneu_twin.graph_run.run_graph` on its own
 ``ROS_DOMAIN_ID``, claimed by :func:`pneu_twin.domain.claim_domain` for the trial.
 Where it runs:
 
-- composed (default), in a long-lived worker process per job
-  (:mod:`.doe_workers`, :mod:`pneu_twin.graph_worker`): every node in that process,
-  one executor, a fresh rclpy context per trial joined to the trial's domain; the
-  worker's start-up (Python, rclpy, numba) is paid once per job, not per trial;
+- composed (default), by a long-lived worker process per job (:mod:`.doe_workers`,
+  :mod:`pneu_twin.graph_worker`) in a child it forks per trial: every node in that
+  child, one executor, its own rclpy context on the trial's domain; the worker's
+  start-up (Python, rclpy, numba) is paid once per job, not per trial;
 - ``per_trial_process=True``: composed in a child process of its own per trial
   (the path before issue 12, kept as the benchmark's baseline);
 - ``composed=False``: one process per node, under a child process per trial.
