@@ -63,12 +63,31 @@ def time_doe(folder: Path, jobs: int, flags: tuple[str, ...]) -> tuple[float, in
     return wall_s, done.returncode
 
 
+# the study's figures that must not depend on how the graphs ran (wall times may)
+TRIAL_FIGURES = ('key', 'levels', 'ok', 'settling_time_s', 'response_s', 'settled',
+                 'final_a_m', 'final_b_m', 'samples', 'params_sha256')
+
+
+def same_study(first: Path, other: Path) -> bool:
+    """``study.json`` of ``other`` has ``first``'s trial figures, offline comparison and
+    Taguchi analysis."""
+    import json
+
+    a, b = (json.loads((folder / 'study.json').read_text()) for folder in (first, other))
+    figures = lambda data: [{k: t[k] for k in TRIAL_FIGURES} for t in data['trials']]  # noqa: E731
+    return (figures(a) == figures(b) and a['offline'] == b['offline']
+            and a['analysis'] == b['analysis'])
+
+
 def same_states(first: Path, other: Path) -> bool:
-    """Every trial's bag in ``other`` holds ``first``'s states, sample for sample."""
+    """Every trial's bag in ``other`` holds ``first``'s states, sample for sample, and
+    the study's figures are the same."""
     import numpy as np
 
     from pneu_twin.bag import read_run
 
+    if not same_study(first, other):
+        return False
     for n in range(1, 10):
         a, b = read_run(first / f'trial-{n}.mcap'), read_run(other / f'trial-{n}.mcap')
         for axis in ('a', 'b'):
@@ -119,7 +138,7 @@ def main() -> None:
             walls[mode] = wall_s
             aim = f' (aim < {AIM_S:g} s)' if mode.startswith('workers') else ''
             same = ('' if mode == modes[0] or status != 0 else
-                    f'; states {"identical to" if same_states(folders[modes[0]], folders[mode]) else "DIFFER from"} {modes[0]}')
+                    f'; states and study figures {"identical to" if same_states(folders[modes[0]], folders[mode]) else "DIFFER from"} {modes[0]}')
             print(f'pneu doe, 9 trials x {DURATION_S:g} s, {mode} (--jobs {jobs} '
                   f'{" ".join(flags)}): {wall_s:.1f} s wall{aim}, {wall_s / 9:.1f} s per trial'
                   f'{"" if status == 0 else f"; EXIT {status}"}{same}; load average '

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -167,6 +168,20 @@ def run_study(config: StudyConfig, on_progress: Callable[[Progress], None] | Non
     return _run_study(config, base, plans, on_progress, on_stage, pool if uses_pool else None)
 
 
+def _import_the_analysis(base) -> None:
+    """Import what the analysis and its plot need and load the offline check's compiled
+    loop (a 10 ms run of ``base``); a failure here is met again (and reported) where
+    they are used."""
+    try:
+        from matplotlib.backends import backend_agg    # noqa: F401
+
+        from ..model.closed_loop import simulate_batch
+        from . import main_effects_plot, taguchi   # noqa: F401
+        simulate_batch([base], Scenario(0.01, 0.01))
+    except Exception:   # noqa: BLE001
+        pass
+
+
 def trial_keys(config: StudyConfig, plans: Sequence[TrialPlan] | None = None) -> list[str]:
     """The file keys of the trials ``config`` (or ``plans``) will run, before planning."""
     return ([plan.key for plan in plans] if plans is not None else
@@ -176,11 +191,17 @@ def trial_keys(config: StudyConfig, plans: Sequence[TrialPlan] | None = None) ->
 def _run_study(config: StudyConfig, base, plans: list[TrialPlan],
                on_progress: Callable[[Progress], None] | None,
                on_stage: Callable[[str], None], pool: WorkerPool | None) -> StudyResult:
-    from .taguchi import analyse_taguchi
-
+    # the analysis' imports (statsmodels, scipy.stats, matplotlib: seconds) while the
+    # graphs run in other processes, not after them
+    warm = threading.Thread(target=_import_the_analysis, args=(base,), name='doe-imports',
+                            daemon=True)
+    warm.start()
     trials = run_trials(config.out, plans, config.scenario, config.jobs, on_progress,
                         composed=config.composed, pool=pool,
                         per_trial_process=config.per_trial_process)
+    warm.join()
+    from .taguchi import analyse_taguchi
+
     failures = [f'{t.key}: {t.error}' for t in trials if not t.ok]
     notes = [f'{t.key} did not settle within {config.scenario.duration_s:g} s: its response is '
              f'censored at the run duration (a lower bound)' for t in trials if t.ok and not t.settled]
