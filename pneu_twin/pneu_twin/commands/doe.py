@@ -10,7 +10,8 @@ DIR/study.json, DIR/report.md and DIR/main-effects.png; prints the report (or th
 JSON with --json); progress goes to stderr.
 
 Each graph runs composed (its nodes in one process, one executor: `pneu launch
---composed`); --processes runs one process per node instead (the same bags).
+--composed`), forked per trial from a warm worker process per job (no start-up per
+trial); --processes runs one process per node instead (the same bags).
 Trials run up to --jobs at a time, each graph in its own ROS_DOMAIN_ID.  Rerun with
 the same DIR to resume: a trial whose bag and result match its parameters is not run
 again.  A trial that does not settle within the run counts as the run duration
@@ -23,8 +24,12 @@ import argparse
 import math
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pneu_twin.commands.usage import UsageError
+
+if TYPE_CHECKING:
+    from pneu_twin.study.doe_workers import WorkerPool
 
 DEFAULT_OUT = Path('study')
 
@@ -51,6 +56,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='skip the 81-run offline full-factorial check')
     # For tests and quick looks: a subset of trials gives no analysis.
     parser.add_argument('--trials', default=None, help=argparse.SUPPRESS)
+    # The benchmark's baseline: each composed graph in a child process of its own, as
+    # before the long-lived workers (issue 12).
+    parser.add_argument('--process-per-trial', action='store_true', help=argparse.SUPPRESS)
 
 
 def _trial_numbers(text: str | None) -> tuple[int, ...] | None:
@@ -65,10 +73,8 @@ def _trial_numbers(text: str | None) -> tuple[int, ...] | None:
     return numbers
 
 
-def _check(args: argparse.Namespace) -> None:
-    from pneu_twin.model.params import ParameterError, load_params
-    from pneu_twin.study.sizes import l9_param_sets
-
+def _check_options(args: argparse.Namespace) -> None:
+    """The options' own ranges (cheap: before anything starts)."""
     if args.jobs < 1:
         raise UsageError(f'--jobs {args.jobs} must be at least 1')
     if not (math.isfinite(args.duration) and args.duration > 0):
@@ -77,6 +83,14 @@ def _check(args: argparse.Namespace) -> None:
         raise UsageError(f'--setpoint {args.setpoint!r} must be a positive number of metres')
     if args.out.exists() and not args.out.is_dir():
         raise UsageError(f'--out {args.out} exists and is not a folder')
+
+
+def _check_params(args: argparse.Namespace) -> None:
+    """The base parameters and every L9 trial's reach of the setpoint (imports the
+    model and pyDOE3: seconds)."""
+    from pneu_twin.model.params import ParameterError, load_params
+    from pneu_twin.study.sizes import l9_param_sets
+
     try:
         sets = l9_param_sets(load_params(args.params))
     except ParameterError as error:
@@ -127,20 +141,34 @@ class _ProgressLine:
 
 
 def run(args: argparse.Namespace) -> int:
-    _check(args)
+    _check_options(args)
     trials = _trial_numbers(args.trials)
+    from pneu_twin.study.doe_trials import unfinished
+    from pneu_twin.study.doe_workers import WorkerPool
+
+    with WorkerPool(args.jobs) as pool:
+        if not (args.processes or args.process_per_trial):
+            # the workers' start-up (seconds) overlaps this process's imports and checks
+            keys = [f'trial-{n}' for n in (trials or range(1, 10))]
+            pool.prestart(min(args.jobs, unfinished(args.out, keys)))
+        _check_params(args)
+        return _run(args, trials, pool)
+
+
+def _run(args: argparse.Namespace, trials: tuple[int, ...] | None, pool: WorkerPool) -> int:
     from pneu_twin.model.closed_loop import StepScenario
     from pneu_twin.study.doe_study import StudyConfig, run_study
 
     config = StudyConfig(out=args.out, params=args.params,
                          scenario=StepScenario(args.setpoint, args.duration), jobs=args.jobs,
                          trials=trials, confirm=not args.no_confirm,
-                         factorial=not args.no_factorial, composed=not args.processes)
+                         factorial=not args.no_factorial, composed=not args.processes,
+                         per_trial_process=args.process_per_trial)
     progress = _ProgressLine()
     progress.stage(f'L9 study in {args.out}: {len(trials) if trials else 9} trials through the '
                    f'{"graph (a process per node)" if args.processes else "composed graph"}, '
                    f'{args.duration:g} s each, {args.jobs} at a time')
-    result = run_study(config, on_progress=progress, on_stage=progress.stage)
+    result = run_study(config, on_progress=progress, on_stage=progress.stage, pool=pool)
     if args.json:
         print((args.out / 'study.json').read_text(), end='')
     else:

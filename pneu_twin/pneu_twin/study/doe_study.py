@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,7 +19,8 @@ from .doe_checks import (Confirmation, FactorialCheck, OfflineComparison, compar
                          factorial_check, to_plain)
 from ..model.closed_loop import StepScenario as Scenario
 from .doe_runner import run_trial, run_trials
-from .doe_trials import Progress, TrialPlan, TrialResult
+from .doe_trials import Progress, TrialPlan, TrialResult, unfinished
+from .doe_workers import WorkerPool
 
 FACTOR_NAMES = ('P1', 'P2', 'P3', 'P4')
 
@@ -38,6 +40,9 @@ class StudyConfig:
     :param factorial: run the 81-combination offline check.
     :param composed: each graph's nodes in one process (``pneu launch --composed``);
         False: one process per node (``pneu doe --processes``).
+    :param per_trial_process: a composed graph in a child process of its own per
+        trial, not in a long-lived worker per job (the path before issue 12, kept as
+        the benchmark's baseline).
     """
 
     out: Path
@@ -48,6 +53,7 @@ class StudyConfig:
     confirm: bool = True
     factorial: bool = True
     composed: bool = True
+    per_trial_process: bool = False
 
 
 @dataclass(frozen=True)
@@ -110,8 +116,8 @@ def _paper_responses() -> tuple[float, ...]:
     return tuple(runs[0] for runs in read_taguchi_csv(paper_table_iv_path()).responses)
 
 
-def _confirm(config: StudyConfig, base, analysis, trials: Sequence[TrialResult]
-             ) -> tuple[Confirmation, TrialPlan | None, TrialResult | None]:
+def _confirm(config: StudyConfig, base, analysis, trials: Sequence[TrialResult],
+             pool: WorkerPool | None) -> tuple[Confirmation, TrialPlan | None, TrialResult | None]:
     from .sizes import sized_params
 
     prediction = analysis.prediction
@@ -125,7 +131,7 @@ def _confirm(config: StudyConfig, base, analysis, trials: Sequence[TrialResult]
                             error_s=trial.response_s - prediction.response,
                             source=f'trial {trial.number} of the design'), None, None
     plan = TrialPlan('confirmation', levels, sized_params(base, levels, 'confirmation').to_dict())
-    result = run_trial(config.out, plan, config.scenario, config.composed)
+    result = run_trial(config.out, plan, config.scenario, config.composed, pool=pool)
     if not result.ok:
         return Confirmation(**common, measured_s=None, settled=False, error_s=None,
                             source='graph run', failure=result.error), plan, result
@@ -136,21 +142,66 @@ def _confirm(config: StudyConfig, base, analysis, trials: Sequence[TrialResult]
 
 def run_study(config: StudyConfig, on_progress: Callable[[Progress], None] | None = None,
               plans: Sequence[TrialPlan] | None = None,
-              on_stage: Callable[[str], None] = lambda text: None) -> StudyResult:
+              on_stage: Callable[[str], None] = lambda text: None,
+              pool: WorkerPool | None = None) -> StudyResult:
     """Run (or resume) the study and write its files.
 
     :param plans: the trials to run instead of :func:`plan_l9`'s (tests); each must
         be an L9 trial (``number`` set) for the analysis to use it.
     :param on_stage: told in words what starts next (for the command's stderr).
+    :param pool: the workers of the composed graphs (the caller's, started early and
+        closed by it); None: a pool of ``config.jobs`` for this call.
     """
     from ..model.params import load_params
-    from .taguchi import analyse_taguchi
 
     config.out.mkdir(parents=True, exist_ok=True)
+    if pool is None:
+        with WorkerPool(config.jobs) as own:
+            return run_study(config, on_progress, plans, on_stage, own)
+    uses_pool = config.composed and not config.per_trial_process
+    if uses_pool:
+        # their start-up (seconds) overlaps the planning's imports (pyDOE3: seconds)
+        pool.prestart(min(config.jobs, unfinished(config.out, trial_keys(config, plans))))
     base = load_params(config.params)
     plans = list(plans) if plans is not None else plan_l9(base, config.trials)
+    # the workers serve the trials and then the confirmation run
+    return _run_study(config, base, plans, on_progress, on_stage, pool if uses_pool else None)
+
+
+def _import_the_analysis(base) -> None:
+    """Import what the analysis and its plot need and load the offline check's compiled
+    loop (a 10 ms run of ``base``); a failure here is met again (and reported) where
+    they are used."""
+    try:
+        from matplotlib.backends import backend_agg    # noqa: F401
+
+        from ..model.closed_loop import simulate_batch
+        from . import main_effects_plot, taguchi   # noqa: F401
+        simulate_batch([base], Scenario(0.01, 0.01))
+    except Exception:   # noqa: BLE001
+        pass
+
+
+def trial_keys(config: StudyConfig, plans: Sequence[TrialPlan] | None = None) -> list[str]:
+    """The file keys of the trials ``config`` (or ``plans``) will run, before planning."""
+    return ([plan.key for plan in plans] if plans is not None else
+            [f'trial-{n}' for n in (config.trials or range(1, 10))])
+
+
+def _run_study(config: StudyConfig, base, plans: list[TrialPlan],
+               on_progress: Callable[[Progress], None] | None,
+               on_stage: Callable[[str], None], pool: WorkerPool | None) -> StudyResult:
+    # the analysis' imports (statsmodels, scipy.stats, matplotlib: seconds) while the
+    # graphs run in other processes, not after them
+    warm = threading.Thread(target=_import_the_analysis, args=(base,), name='doe-imports',
+                            daemon=True)
+    warm.start()
     trials = run_trials(config.out, plans, config.scenario, config.jobs, on_progress,
-                        composed=config.composed)
+                        composed=config.composed, pool=pool,
+                        per_trial_process=config.per_trial_process)
+    warm.join()
+    from .taguchi import analyse_taguchi
+
     failures = [f'{t.key}: {t.error}' for t in trials if not t.ok]
     notes = [f'{t.key} did not settle within {config.scenario.duration_s:g} s: its response is '
              f'censored at the run duration (a lower bound)' for t in trials if t.ok and not t.settled]
@@ -165,7 +216,7 @@ def run_study(config: StudyConfig, on_progress: Callable[[Progress], None] | Non
                                    factor_names=FACTOR_NAMES)
         if config.confirm:
             on_stage('confirmation run at the predicted optimum')
-            confirmation, plan, result = _confirm(config, base, analysis, ordered)
+            confirmation, plan, result = _confirm(config, base, analysis, ordered, pool)
             if result is not None:
                 params_by_key[plan.key] = plan.params
                 trials.append(result)
