@@ -44,15 +44,39 @@ def evaluate_points(reference: Reference, base: PlantParams, free: Sequence[Free
     return [r.tolist() for r in Evaluator(reference, base, free).many(points_u)]
 
 
+class _Jacobian:
+    """The fit's Jacobian, taken anew only when the point has moved far enough.
+
+    A forward difference with a step ``h`` of the bounds is the slope averaged over a
+    window ``h`` wide; a point that moved by less than ``reuse * h`` in every
+    coordinate has nearly the same window, so the last Jacobian stands (0: always anew).
+    """
+
+    def __init__(self, evaluate: Evaluator, step: float, reuse: float) -> None:
+        self.evaluate, self.step, self.reuse = evaluate, step, reuse
+        self.at: np.ndarray | None = None
+        self.jac: np.ndarray | None = None
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        if self.jac is None or self.at is None or \
+                np.max(np.abs(u - self.at)) >= self.reuse * self.step:
+            self.at, self.jac = np.array(u, dtype=np.float64), self.evaluate.jacobian(u, self.step)
+        return self.jac.copy()
+
+
 def local_fit(reference: Reference, base: PlantParams, free: Sequence[FreeParameter],
               u_start: Sequence[float], step: float, max_nfev: int,
-              known: Sequence[tuple[Sequence[float], Sequence[float]]]) -> dict[str, Any]:
+              known: Sequence[tuple[Sequence[float], Sequence[float]]],
+              jacobian_reuse: float = 0.0, ftol: float = 1e-4) -> dict[str, Any]:
     """``least_squares`` from ``u_start`` (the method of :mod:`.fit`).
 
     :param u_start: start in unit coordinates (moved 1e-9 inside the bounds).
     :param step: finite-difference step in unit coordinates.
     :param max_nfev: residual evaluations of the fit.
     :param known: (point, residuals) pairs already evaluated, seeding the cache.
+    :param jacobian_reuse: keep the last Jacobian while the point moved less than this
+        fraction of ``step`` (0: a new one at every accepted point).
+    :param ftol: ``least_squares`` ftol (relative decrease of the cost that ends the fit).
     :returns: the start and end (values and RMS), the evaluations it used, and every
         point it simulated with its residuals, in evaluation order.
     """
@@ -61,9 +85,9 @@ def local_fit(reference: Reference, base: PlantParams, free: Sequence[FreeParame
         evaluate.seed(u, np.asarray(r, dtype=np.float64))
     seen = len(evaluate.evaluated)
     u0 = np.clip(np.asarray(u_start, dtype=np.float64), 1e-9, 1.0 - 1e-9)
-    fit = least_squares(evaluate, u0, jac=lambda u: evaluate.jacobian(u, step),
+    fit = least_squares(evaluate, u0, jac=_Jacobian(evaluate, step, jacobian_reuse),
                         bounds=(0.0, 1.0), method='trf', x_scale=1.0,
-                        xtol=1e-3, ftol=1e-4, gtol=1e-8, max_nfev=max_nfev)
+                        xtol=1e-3, ftol=ftol, gtol=1e-8, max_nfev=max_nfev)
     return {'start': evaluate.values(u0), 'start_rms': _rms(evaluate(u0)),
             'end': evaluate.values(fit.x), 'end_rms': _rms(fit.fun),
             'evaluations': evaluate.simulations // len(reference.items),
@@ -109,8 +133,8 @@ class EngineEvaluator(Evaluator):
             self.batches += 1
         return [self._cache[key] for key in keys]
 
-    def local_fits(self, starts_u: Sequence[np.ndarray], step: float,
-                   max_nfev: int) -> list[dict[str, Any]]:
+    def local_fits(self, starts_u: Sequence[np.ndarray], step: float, max_nfev: int,
+                   jacobian_reuse: float = 0.0, ftol: float = 1e-4) -> list[dict[str, Any]]:
         """Local fits from each start, one job each, all at once; merged in start order.
 
         Each fit's evaluator is seeded with the points known now, so the answer does
@@ -118,7 +142,8 @@ class EngineEvaluator(Evaluator):
         """
         known = [[u.tolist(), r.tolist()] for u, r in self.evaluated]
         jobs = make_jobs([(f'local fit {i + 1}', local_fit,
-                           (*self._args(), np.asarray(u).tolist(), step, max_nfev, known), None)
+                           (*self._args(), np.asarray(u).tolist(), step, max_nfev, known,
+                            jacobian_reuse, ftol), None)
                           for i, u in enumerate(starts_u)])
         answers = run_jobs(jobs, self.executor)
         for answer in answers:

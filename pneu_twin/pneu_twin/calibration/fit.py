@@ -45,6 +45,7 @@ from .engine_jobs import EngineEvaluator
 from .free import FreeParameter, apply_values
 from .reference_data import Reference
 from .residuals import Evaluator, residuals_of, simulate_points
+from .sim_pool import simulation_pool
 from .fit_result import CalibrationResult, ItemResidual, ParameterEstimate, Profile, StartResult
 
 # J^T J with a larger condition number (unit coordinates) is treated as singular.
@@ -71,6 +72,13 @@ class FitOptions:
     :param undetermined_fraction: a profile flat (within one s^2) over at least this
         fraction of the bounds flags the parameter undetermined.
     :param seed: seed of the Latin hypercube.
+    :param jacobian_reuse: a local fit keeps its last Jacobian while the point has
+        moved less than this fraction of ``diff_step`` in every coordinate, in [0, 1]
+        (0: a new Jacobian at every accepted point, as before).
+    :param refine_within: refine only the starts whose RMS is at most this factor
+        times the best start's, >= 1 (None: the ``refine`` best, whatever their RMS).
+    :param ftol: ``least_squares`` ftol, the relative decrease of the cost below
+        which a local fit ends, in (0, 1).
     """
 
     starts: int = 8
@@ -80,12 +88,21 @@ class FitOptions:
     profile_points: int = 9
     undetermined_fraction: float = 0.5
     seed: int = 0
+    jacobian_reuse: float = 0.0
+    refine_within: float | None = None
+    ftol: float = 1e-4
 
     def __post_init__(self) -> None:
         if self.starts < 1 or self.refine < 0 or self.max_nfev < 1:
             raise ValueError('starts >= 1, refine >= 0, max_nfev >= 1 are needed')
         if self.diff_step is not None and not 0.0 < self.diff_step <= 0.5:
             raise ValueError(f'diff_step = {self.diff_step!r} is outside (0, 0.5]')
+        if not 0.0 <= self.jacobian_reuse <= 1.0:
+            raise ValueError(f'jacobian_reuse = {self.jacobian_reuse!r} is outside [0, 1]')
+        if self.refine_within is not None and not self.refine_within >= 1.0:
+            raise ValueError(f'refine_within = {self.refine_within!r} must be >= 1')
+        if not 0.0 < self.ftol < 1.0:
+            raise ValueError(f'ftol = {self.ftol!r} is outside (0, 1)')
 
 
 def _rms(r: np.ndarray) -> float:
@@ -120,7 +137,8 @@ def _profile_interval(grid_u: np.ndarray, ssr: np.ndarray, threshold: float) -> 
 
 
 def calibrate(reference: Reference, base: PlantParams, free: Sequence[FreeParameter],
-              options: FitOptions = FitOptions(), executor: Any = None) -> CalibrationResult:
+              options: FitOptions = FitOptions(), executor: Any = None,
+              jobs: int = 1) -> CalibrationResult:
     """Fit the free parameters of ``base`` to ``reference`` (method: module docs).
 
     The simulations run as jobs of the sweep engine (:mod:`.engine_jobs`): the
@@ -133,14 +151,23 @@ def calibrate(reference: Reference, base: PlantParams, free: Sequence[FreeParame
     :param options: search, Jacobian and profile settings.
     :param executor: where the jobs run (:mod:`pneu_twin.engine.executors`); None:
         in this process, without Dask.
+    :param jobs: processes the simulations of an in-process fit are split over
+        (:mod:`.sim_pool`; the result does not depend on it), >= 1; ignored on Dask.
     """
     from ..engine.executors import InProcessExecutor
 
+    executor = executor if executor is not None else InProcessExecutor()
+    in_process = getattr(executor, 'kind', 'in-process') == 'in-process'
+    with simulation_pool(jobs if in_process else 1, warm_up=base):
+        return _calibrate(reference, base, free, options, executor)
+
+
+def _calibrate(reference: Reference, base: PlantParams, free: Sequence[FreeParameter],
+               options: FitOptions, executor: Any) -> CalibrationResult:
     began = time.perf_counter()
     free = tuple(free)
     n = len(free)
-    evaluate = EngineEvaluator(reference, base, free,
-                               executor if executor is not None else InProcessExecutor())
+    evaluate = EngineEvaluator(reference, base, free, executor)
     u0 = np.array([p.to_unit(p.start) for p in free])
 
     # 1. global stage: every start at once, in chunks of points (engine jobs)
@@ -152,14 +179,19 @@ def calibrate(reference: Reference, base: PlantParams, free: Sequence[FreeParame
         DEFAULT_DIFF_STEP[reference.kind]
 
     def local_fits(starts_u: list[np.ndarray]) -> None:
-        for answer in evaluate.local_fits(starts_u, step, options.max_nfev):
+        for answer in evaluate.local_fits(starts_u, step, options.max_nfev,
+                                          options.jacobian_reuse, options.ftol):
             local.append(StartResult(tuple(answer['start']), answer['start_rms'],
                                      tuple(answer['end']), answer['end_rms'],
                                      answer['evaluations']))
 
     # 2. local stage from the best starts, all at once (one job each)
     local: list[StartResult] = []
-    local_fits([candidates[index] for index in np.argsort(costs, kind='stable')[:options.refine]])
+    order = np.argsort(costs, kind='stable')[:options.refine]
+    if options.refine_within is not None and len(order):
+        # cost = SSR / 2, so an RMS factor f is a cost factor f^2
+        order = [i for i in order if costs[i] <= options.refine_within ** 2 * costs[order[0]]]
+    local_fits([candidates[index] for index in order])
 
     # 3. the best point ever evaluated; profiles around it.  A profile point can beat
     # it (the search is not exhaustive): then polish from there and profile again.

@@ -19,6 +19,7 @@ from ..model.params import PlantParams
 from ..study.sizes import sized_params
 from .free import FreeParameter, apply_values
 from .reference_data import Reference, ReferenceItem
+from .sim_pool import pool_is_open, simulate_sets
 
 
 def item_params(base: PlantParams, item: ReferenceItem) -> PlantParams:
@@ -57,8 +58,10 @@ def simulate_points(reference: Reference, base: PlantParams, free: Sequence[Free
         for i, item in enumerate(reference.items):
             sets.setdefault(item.scenario, []).append((p, i, item_params(point_base, item)))
     results: list[list[SimulationResult | None]] = [[None] * n_items for _ in points]
+    # inside a simulation pool the batch is split over its processes (same results)
+    run = simulate_sets if pool_is_open() else simulate_batch
     for scenario, group in sets.items():
-        for (p, i, _), result in zip(group, simulate_batch([s for _, _, s in group], scenario)):
+        for (p, i, _), result in zip(group, run([s for _, _, s in group], scenario)):
             results[p][i] = result
     return results  # type: ignore[return-value]
 

@@ -54,6 +54,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--out', type=Path, default=None, metavar='YAML',
                         help='write the fitted parameter file here')
     parser.add_argument('--json', action='store_true', help='print the result as JSON')
+    parser.add_argument('--jobs', type=int, default=None, metavar='N',
+                        help='in this process (no --workers/--scheduler): split each batch of '
+                             'simulations over N forked processes (default: the CPUs '
+                             'available; 1 = none); the fit is the same to the bit')
     add_engine_arguments(parser)
 
 
@@ -101,6 +105,8 @@ def run(args: argparse.Namespace) -> int:
     if args.starts < 1 or args.refine < 0 or args.max_nfev < 1 or args.profile_points < 0:
         raise UsageError('--starts >= 1, --refine >= 0, --max-nfev >= 1 and '
                          '--profile-points >= 0 are needed')
+    if args.jobs is not None and args.jobs < 1:
+        raise UsageError(f'--jobs {args.jobs!r} is outside the allowed range: >= 1')
     check_output_file(args.out, '--out')    # before a fit of minutes, not after it
     from ..engine.executors import EngineError
     try:
@@ -118,7 +124,9 @@ def run(args: argparse.Namespace) -> int:
         print(f'pneu calibrate: on {executor.kind} ({executor.workers} worker(s))',
               file=sys.stderr, flush=True)
     try:
-        result = calibrate(reference, base, free, options, executor)
+        from ..calibration.sim_pool import available_cpus
+        result = calibrate(reference, base, free, options, executor,
+                           jobs=args.jobs if args.jobs is not None else available_cpus())
     except ValueError as error:   # a setpoint the sizes cannot reach, from the batch
         raise UsageError(str(error)) from None
     except EngineError as error:

@@ -1,0 +1,94 @@
+"""Closed-loop batches split over forked worker processes, for a fit run in this process.
+
+A calibration spends nearly all its time in
+:func:`~pneu_twin.model.closed_loop.simulate_batch`, whose compiled loop runs the sets
+of a batch one after the other and holds the GIL.  Every set is independent of the
+others (its own state, parameters and outputs), so a batch cut into contiguous chunks
+and simulated in several processes gives the same results to the bit, in the same
+order, only sooner.
+
+:func:`simulation_pool` opens the pool for the duration of a fit (``with`` block);
+while it is open, :func:`simulate_sets` uses it, otherwise it is ``simulate_batch``
+itself.  Workers are forked (Linux), after the compiled loop is loaded in the parent,
+so they start in milliseconds without compiling or reading numba's cache.  Where fork
+is not available, or with one job, nothing changes: the batch runs here.
+"""
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
+
+from ..model.closed_loop import SimulationResult, StepScenario, simulate, simulate_batch
+from ..model.params import PlantParams
+
+_active: list[tuple[ProcessPoolExecutor, int]] = []
+
+
+def available_cpus() -> int:
+    """CPUs this process may run on (its affinity mask where the OS has one)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:      # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+@contextmanager
+def simulation_pool(jobs: int, warm_up: PlantParams | None = None) -> Iterator[int]:
+    """Run the batches of :func:`simulate_sets` on ``jobs`` forked processes meanwhile.
+
+    :param jobs: worker processes, >= 1 (1: no pool, batches run in this process).
+    :param warm_up: a parameter set simulated for one control period before forking,
+        so that the workers inherit the loaded compiled loop (None: no warm-up).
+    :returns: (as the ``with`` target) the number of processes batches run on.
+    """
+    if jobs < 1:
+        raise ValueError(f'jobs = {jobs!r}: need >= 1')
+    if jobs == 1 or 'fork' not in multiprocessing.get_all_start_methods():
+        yield 1
+        return
+    if warm_up is not None:
+        simulate(warm_up, StepScenario(setpoint_m=0.0, duration_s=1e-3))
+    pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context('fork'))
+    _active.append((pool, jobs))
+    try:
+        yield jobs
+    finally:
+        _active.remove((pool, jobs))
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def pool_is_open() -> bool:
+    """True inside a :func:`simulation_pool` of more than one process."""
+    return bool(_active)
+
+
+def _chunks(count: int, parts: int) -> list[tuple[int, int]]:
+    """``parts`` contiguous (start, stop) ranges covering ``range(count)``, sizes within 1."""
+    size, extra = divmod(count, parts)
+    bounds, start = [], 0
+    for part in range(parts):
+        stop = start + size + (1 if part < extra else 0)
+        bounds.append((start, stop))
+        start = stop
+    return bounds
+
+
+def simulate_sets(param_sets: Sequence[PlantParams],
+                  scenario: StepScenario) -> list[SimulationResult]:
+    """``simulate_batch(param_sets, scenario)``, on the open pool's processes when there is
+    one (same results, same order).
+
+    :raises ValueError: as ``simulate_batch`` (a setpoint a set cannot reach).
+    """
+    if not _active or len(param_sets) < 2:
+        return simulate_batch(list(param_sets), scenario)
+    pool, jobs = _active[-1]
+    parts = _chunks(len(param_sets), min(jobs, len(param_sets)))
+    futures = [pool.submit(simulate_batch, list(param_sets[a:b]), scenario) for a, b in parts]
+    out: list[SimulationResult] = []
+    for future in futures:
+        out.extend(future.result())
+    return out
