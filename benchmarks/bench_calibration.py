@@ -1,22 +1,32 @@
-"""Calibration study (opt-in, minutes): fit the twin to the paper's Table IV.
+"""Calibration benchmark: the 3-parameter fit to the paper's Table IV, old settings against new.
 
     python benchmarks/bench_calibration.py [--free NAME ...] [--starts N] [--json OUT]
-                                           [--engines in-process workers-2 ...]
+                                           [--jobs N] [--engines in-process workers-2 ...]
 
-Reports the best RMS error, the fitted values with their uncertainty, the wall time
-of the fit (the issue's benchmark: a 3-parameter fit to the 9-trial table) on each
-engine (``in-process``: no Dask, the baseline; ``workers-N``: a local Dask cluster of
-N processes, its start-up included) with the ratio to the first engine and whether
-the fit is identical to its fit (wall time aside), and
-whether the calibrated twin reproduces the paper's conclusions: the Taguchi analysis
-(:func:`pneu_twin.study.analyse_taguchi`) of the calibrated twin's nine settling
-times, its factor ranking by Delta and its optimal levels, against the same analysis
-of Table IV (ranking P1 first; optimum P1=3, P2=3, P3=1, P4=2).
+The issue's aim: a 3-parameter calibration (``pneu calibrate``'s default free
+parameters and budget: 8 starts, 2 refined, 15 evaluations, 9-point profiles) in
+under a third of the time of the old settings, with the same answer.  Both run in
+this run, one after the other, on the same model:
+
+- ``baseline``: the old local stage (a new Jacobian at every accepted point, every
+  one of the ``--refine`` best starts refined) in this process, serially;
+- ``fast``: ``pneu calibrate``'s defaults now: ``jacobian_reuse`` 0.5,
+  ``refine_within`` 1.5 and the batches split over ``--jobs`` forked processes.
+
+Printed: each fit's wall time, simulations and load average, the ratio beside the
+aim (>= 3x), and how close the answers are, against a tolerance taken from Table IV
+itself: its settling times are printed to 0.1 s, so their rounding alone is an error
+of RMS 0.1/sqrt(12) = 0.029 s; two fits whose RMS differ by less than a tenth of that
+(0.0029 s) and whose parameters differ by less than a tenth of their standard error
+are the same answer.  ``--engines`` adds the old engine comparison (the fast
+settings on a local Dask cluster), and the Taguchi conclusions of the fitted twin
+(ranking by Delta, optimal levels) are compared with Table IV's.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import time
@@ -24,12 +34,18 @@ from pathlib import Path
 
 from pneu_twin.calibration import (FitOptions, calibrate, resolve_free,
                                    table_reference_from_csv)
+from pneu_twin.calibration.sim_pool import available_cpus
 from pneu_twin.engine.executors import InProcessExecutor, dask_executor
 from pneu_twin.model.params import load_params
 from pneu_twin.study.table_csv import paper_table_iv_path
 from pneu_twin.study.taguchi import analyse_taguchi
 
 DEFAULT_FREE = ('friction.breakaway_n', 'friction.coulomb_n', 'control.gain_v_per_m')
+AIM_RATIO = 3.0
+TABLE_STEP_S = 0.1                                  # Table IV prints settling times to 0.1 s
+ROUNDING_RMS_S = TABLE_STEP_S / math.sqrt(12.0)     # RMS of a uniform rounding error
+RMS_TOLERANCE_S = 0.1 * ROUNDING_RMS_S
+STD_FRACTION = 0.1
 
 
 def conclusions(levels, settling_times_s) -> dict:
@@ -42,60 +58,82 @@ def conclusions(levels, settling_times_s) -> dict:
             'optimal_levels': list(analysis.optimal_levels)}
 
 
+def timed_fit(name, reference, base, free, options, executor, jobs):
+    load = os.getloadavg()[0]
+    began = time.perf_counter()
+    try:
+        result = calibrate(reference, base, free, options, executor, jobs=jobs)
+    finally:
+        executor.close()
+    wall = time.perf_counter() - began
+    print(f'{name}: {result.simulations} simulations in {wall:.1f} s '
+          f'({result.simulations / wall:.1f} runs/s, {jobs} job(s)); load average {load:.1f} '
+          f'before, {os.getloadavg()[0]:.1f} after; RMS {result.rms:.6f} s', flush=True)
+    return result, wall
+
+
+def compare(old, new) -> tuple[bool, str]:
+    """Same answer within the Table IV tolerance (module docs)? And the figures."""
+    d_rms = abs(new.rms - old.rms)
+    lines, same = [f'RMS {old.rms:.6f} -> {new.rms:.6f} s (|diff| {d_rms:.2e} s, '
+                   f'tolerance {RMS_TOLERANCE_S:.4f} s)'], d_rms <= RMS_TOLERANCE_S
+    for p, q in zip(old.parameters, new.parameters):
+        allowed = STD_FRACTION * (p.std_error if p.std_error is not None else p.high - p.low)
+        same &= abs(q.value - p.value) <= allowed
+        lines.append(f'{p.name}: {p.value:.6g} -> {q.value:.6g} {p.unit} '
+                     f'(|diff| {abs(q.value - p.value):.2e}, tolerance {allowed:.3g})')
+    residuals_same = [i.residuals for i in old.items] == [i.residuals for i in new.items]
+    old_d, new_d = old.to_dict(), new.to_dict()
+    bitwise = [k for k in old_d if k not in ('wall_time_s', 'starts', 'simulations')
+               and old_d[k] == new_d[k]]
+    lines.append(f'per-trial residuals {"identical" if residuals_same else "differ"}; '
+                 f'identical fields: {", ".join(bitwise)}')
+    return same, '\n  '.join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--free', nargs='+', default=list(DEFAULT_FREE))
-    parser.add_argument('--starts', type=int, default=16)
+    parser.add_argument('--starts', type=int, default=8)
     parser.add_argument('--refine', type=int, default=2)
     parser.add_argument('--max-nfev', type=int, default=15)
     parser.add_argument('--params', default='paper')
+    parser.add_argument('--jobs', type=int, default=available_cpus())
     parser.add_argument('--json', type=Path, default=None)
     parser.add_argument('--out', type=Path, default=None, help='write the fitted preset YAML')
-    parser.add_argument('--engines', nargs='+', default=['in-process', 'workers-2'])
+    parser.add_argument('--engines', nargs='*', default=[],
+                        help='also run the fast settings on these engines (workers-N)')
     args = parser.parse_args(argv)
 
     base = load_params(args.params)
     reference = table_reference_from_csv(paper_table_iv_path())
     free = resolve_free(args.free, base)
-    options = FitOptions(starts=args.starts, refine=args.refine, max_nfev=args.max_nfev)
-    first = None
+    budget = dict(starts=args.starts, refine=args.refine, max_nfev=args.max_nfev)
+    baseline, wall_old = timed_fit('baseline', reference, base, free, FitOptions(**budget),
+                                   InProcessExecutor(), 1)
+    fast_options = FitOptions(**budget, jacobian_reuse=0.5, refine_within=1.5)
+    result, wall = timed_fit('fast', reference, base, free, fast_options,
+                             InProcessExecutor(), args.jobs)
+    ratio = wall_old / wall
+    same, figures = compare(baseline, result)
+    print(f'speed-up {ratio:.2f}x (aim >= {AIM_RATIO:g}x: {"met" if ratio >= AIM_RATIO else "NOT met"}); '
+          f'same answer within the Table IV tolerance: {"yes" if same else "NO"}\n  {figures}')
     for name in args.engines:
-        load = os.getloadavg()[0]
-        began = time.perf_counter()
-        if name == 'in-process':
-            executor = InProcessExecutor()
-        elif name.startswith('workers-') and name[8:].isdigit():
-            executor = dask_executor(workers=int(name[8:]))
-        else:
-            raise SystemExit(f'--engines {name!r}: use in-process or workers-N')
-        try:
-            result = calibrate(reference, base, free, options, executor)
-        finally:
-            executor.close()
-        wall = time.perf_counter() - began
-        data = result.to_dict()
-        data.pop('wall_time_s', None)
-        versus = ''
-        if first is None:
-            first = (name, wall, data, result)
-        else:
-            versus = (f'; {first[1] / wall:.2f}x the speed of {first[0]}; fit '
-                      f'{"identical" if data == first[2] else "DIFFERENT"}')
-        print(f'{name}: {result.simulations} simulations in {wall:.1f} s, cluster start '
-              f'included ({result.simulations / wall:.1f} runs/s); load average {load:.1f} '
-              f'before, {os.getloadavg()[0]:.1f} after{versus}', flush=True)
-    name, wall, _, result = first
+        if not (name.startswith('workers-') and name[8:].isdigit()):
+            raise SystemExit(f'--engines {name!r}: use workers-N')
+        other, other_wall = timed_fit(name, reference, base, free, fast_options,
+                                      dask_executor(workers=int(name[8:])), 1)
+        identical = {k: v for k, v in other.to_dict().items() if k != 'wall_time_s'} == \
+            {k: v for k, v in result.to_dict().items() if k != 'wall_time_s'}
+        print(f'{name}: {wall / other_wall:.2f}x the speed of fast in-process; fit '
+              f'{"identical" if identical else "DIFFERENT"}')
 
     levels = [item.levels for item in reference.items]
     paper = conclusions(levels, [item.observation.settling_times_s[0]
                                  for item in reference.items])
     simulated = [i.figures.get('simulated_settling_time_s') for i in result.items]
-    twin = None
-    if all(t is not None for t in simulated):
-        twin = conclusions(levels, simulated)
-    print(f'free: {", ".join(args.free)}; {len(reference.items)} trials; '
-          f'{result.simulations} simulations; wall time {wall:.1f} s')
-    print(f'RMS error: start {result.start_rms:.3f} s -> fit {result.rms:.3f} s')
+    twin = conclusions(levels, simulated) if all(t is not None for t in simulated) else None
+    print(f'free: {", ".join(args.free)}; {len(reference.items)} trials')
     for p in result.parameters:
         print(f'  {p.describe()}')
     for item in result.items:
@@ -105,16 +143,15 @@ def main(argv: list[str] | None = None) -> int:
     if twin is None:
         print('twin   : some trials do not settle: no Taguchi analysis')
     else:
-        print(f'twin   : rank(S/N delta) {twin["sn_rank"]}, optimum {twin["optimal_levels"]}, '
-              f'delta {twin["sn_delta_db"]} dB')
-        same = twin['sn_rank'] == paper['sn_rank'] and \
+        same_conclusions = twin['sn_rank'] == paper['sn_rank'] and \
             twin['optimal_levels'] == paper['optimal_levels']
-        print(f'conclusions reproduced: {"yes" if same else "no"} '
-              f'(ranking {"same" if twin["sn_rank"] == paper["sn_rank"] else "differs"}, '
-              f'optimum {"same" if twin["optimal_levels"] == paper["optimal_levels"] else "differs"})')
+        print(f'twin   : rank(S/N delta) {twin["sn_rank"]}, optimum {twin["optimal_levels"]}; '
+              f'conclusions reproduced: {"yes" if same_conclusions else "no"}')
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({'fit': result.to_dict(), 'wall_time_s': wall,
+        args.json.write_text(json.dumps({'fit': result.to_dict(), 'baseline': baseline.to_dict(),
+                                         'wall_time_s': wall, 'baseline_wall_time_s': wall_old,
+                                         'ratio': ratio, 'same_answer': same,
                                          'paper': paper, 'twin': twin}, indent=2))
     if args.out:
         from pneu_twin.calibration import write_preset

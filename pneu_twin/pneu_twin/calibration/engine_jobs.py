@@ -29,6 +29,7 @@ from ..model.params import PlantParams
 from .free import FreeParameter
 from .reference_data import Reference
 from .residuals import Evaluator
+from .sim_pool import pool_is_open
 
 
 def _rms(r: np.ndarray) -> float:
@@ -67,7 +68,7 @@ class _Jacobian:
 def local_fit(reference: Reference, base: PlantParams, free: Sequence[FreeParameter],
               u_start: Sequence[float], step: float, max_nfev: int,
               known: Sequence[tuple[Sequence[float], Sequence[float]]],
-              jacobian_reuse: float = 0.0, ftol: float = 1e-4) -> dict[str, Any]:
+              jacobian_reuse: float = 0.0) -> dict[str, Any]:
     """``least_squares`` from ``u_start`` (the method of :mod:`.fit`).
 
     :param u_start: start in unit coordinates (moved 1e-9 inside the bounds).
@@ -76,7 +77,6 @@ def local_fit(reference: Reference, base: PlantParams, free: Sequence[FreeParame
     :param known: (point, residuals) pairs already evaluated, seeding the cache.
     :param jacobian_reuse: keep the last Jacobian while the point moved less than this
         fraction of ``step`` (0: a new one at every accepted point).
-    :param ftol: ``least_squares`` ftol (relative decrease of the cost that ends the fit).
     :returns: the start and end (values and RMS), the evaluations it used, and every
         point it simulated with its residuals, in evaluation order.
     """
@@ -87,7 +87,7 @@ def local_fit(reference: Reference, base: PlantParams, free: Sequence[FreeParame
     u0 = np.clip(np.asarray(u_start, dtype=np.float64), 1e-9, 1.0 - 1e-9)
     fit = least_squares(evaluate, u0, jac=_Jacobian(evaluate, step, jacobian_reuse),
                         bounds=(0.0, 1.0), method='trf', x_scale=1.0,
-                        xtol=1e-3, ftol=ftol, gtol=1e-8, max_nfev=max_nfev)
+                        xtol=1e-3, ftol=1e-4, gtol=1e-8, max_nfev=max_nfev)
     return {'start': evaluate.values(u0), 'start_rms': _rms(evaluate(u0)),
             'end': evaluate.values(fit.x), 'end_rms': _rms(fit.fun),
             'evaluations': evaluate.simulations // len(reference.items),
@@ -122,7 +122,9 @@ class EngineEvaluator(Evaluator):
                 todo.append(np.asarray(us[k], dtype=np.float64))
                 queued.add(key)
         if todo:
-            step = self.points_per_job
+            # In this process with a simulation pool open, one job of every point lets
+            # the pool balance the whole batch over its processes (same answers).
+            step = len(todo) if pool_is_open() else self.points_per_job
             chunks = [todo[i:i + step] for i in range(0, len(todo), step)]
             jobs = make_jobs([(f'points {i * step}-{i * step + len(chunk) - 1}', evaluate_points,
                                (*self._args(), [u.tolist() for u in chunk]), None)
@@ -134,7 +136,7 @@ class EngineEvaluator(Evaluator):
         return [self._cache[key] for key in keys]
 
     def local_fits(self, starts_u: Sequence[np.ndarray], step: float, max_nfev: int,
-                   jacobian_reuse: float = 0.0, ftol: float = 1e-4) -> list[dict[str, Any]]:
+                   jacobian_reuse: float = 0.0) -> list[dict[str, Any]]:
         """Local fits from each start, one job each, all at once; merged in start order.
 
         Each fit's evaluator is seeded with the points known now, so the answer does
@@ -143,7 +145,7 @@ class EngineEvaluator(Evaluator):
         known = [[u.tolist(), r.tolist()] for u, r in self.evaluated]
         jobs = make_jobs([(f'local fit {i + 1}', local_fit,
                            (*self._args(), np.asarray(u).tolist(), step, max_nfev, known,
-                            jacobian_reuse, ftol), None)
+                            jacobian_reuse), None)
                           for i, u in enumerate(starts_u)])
         answers = run_jobs(jobs, self.executor)
         for answer in answers:

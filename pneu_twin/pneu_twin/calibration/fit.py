@@ -16,7 +16,13 @@ hop or an overshoot crosses the band edge.  So:
    plateau (zero Jacobian, the fit stops at once) or straddles a jump (a huge one);
    a step of a few % of the range averages over the plateaus and follows the trend.
    The perturbed points of a Jacobian are simulated at once (one job per chunk); each
-   local fit is one engine job, all starts' fits at once.
+   local fit is one engine job, all starts' fits at once.  Two economies, both
+   options (off in :class:`FitOptions`, on in ``pneu calibrate``): a Jacobian is kept
+   while the point has moved less than ``jacobian_reuse`` of the step (a 5 % forward
+   difference is the slope averaged over a window 5 % wide: a point moved by a
+   fraction of it sees nearly the same window), and a start is refined only when
+   its RMS is within ``refine_within`` times the best start's (a local fit here
+   gains 0.2-15 % of its start's RMS, never the factor a far worse start needs).
 3. The answer is the best point **ever evaluated** (a search on plateaus can pass a
    better point than where it stops).
 
@@ -77,8 +83,6 @@ class FitOptions:
         (0: a new Jacobian at every accepted point, as before).
     :param refine_within: refine only the starts whose RMS is at most this factor
         times the best start's, >= 1 (None: the ``refine`` best, whatever their RMS).
-    :param ftol: ``least_squares`` ftol, the relative decrease of the cost below
-        which a local fit ends, in (0, 1).
     """
 
     starts: int = 8
@@ -90,7 +94,6 @@ class FitOptions:
     seed: int = 0
     jacobian_reuse: float = 0.0
     refine_within: float | None = None
-    ftol: float = 1e-4
 
     def __post_init__(self) -> None:
         if self.starts < 1 or self.refine < 0 or self.max_nfev < 1:
@@ -101,8 +104,6 @@ class FitOptions:
             raise ValueError(f'jacobian_reuse = {self.jacobian_reuse!r} is outside [0, 1]')
         if self.refine_within is not None and not self.refine_within >= 1.0:
             raise ValueError(f'refine_within = {self.refine_within!r} must be >= 1')
-        if not 0.0 < self.ftol < 1.0:
-            raise ValueError(f'ftol = {self.ftol!r} is outside (0, 1)')
 
 
 def _rms(r: np.ndarray) -> float:
@@ -180,7 +181,7 @@ def _calibrate(reference: Reference, base: PlantParams, free: Sequence[FreeParam
 
     def local_fits(starts_u: list[np.ndarray]) -> None:
         for answer in evaluate.local_fits(starts_u, step, options.max_nfev,
-                                          options.jacobian_reuse, options.ftol):
+                                          options.jacobian_reuse):
             local.append(StartResult(tuple(answer['start']), answer['start_rms'],
                                      tuple(answer['end']), answer['end_rms'],
                                      answer['evaluations']))

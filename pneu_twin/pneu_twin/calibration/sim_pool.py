@@ -65,6 +65,11 @@ def pool_is_open() -> bool:
     return bool(_active)
 
 
+# Chunks per process: a batch is cut finer than one chunk per process so that a
+# process done with cheap runs takes the next chunk (runs differ in cost several-fold).
+CHUNKS_PER_JOB = 4
+
+
 def _chunks(count: int, parts: int) -> list[tuple[int, int]]:
     """``parts`` contiguous (start, stop) ranges covering ``range(count)``, sizes within 1."""
     size, extra = divmod(count, parts)
@@ -86,7 +91,7 @@ def simulate_sets(param_sets: Sequence[PlantParams],
     if not _active or len(param_sets) < 2:
         return simulate_batch(list(param_sets), scenario)
     pool, jobs = _active[-1]
-    parts = _chunks(len(param_sets), min(jobs, len(param_sets)))
+    parts = _chunks(len(param_sets), min(CHUNKS_PER_JOB * jobs, len(param_sets)))
     futures = [pool.submit(simulate_batch, list(param_sets[a:b]), scenario) for a, b in parts]
     out: list[SimulationResult] = []
     for future in futures:

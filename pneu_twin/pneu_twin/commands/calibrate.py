@@ -42,6 +42,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='best starts refined by least squares (default 2)')
     parser.add_argument('--max-nfev', type=int, default=15,
                         help='residual evaluations per local fit (default 15)')
+    parser.add_argument('--jacobian-reuse', type=float, default=0.5, metavar='F',
+                        help='keep a local fit\'s Jacobian while the point moved less than F '
+                             'of the finite-difference step, in [0, 1] (default 0.5; 0 = a new '
+                             'one at every accepted point)')
+    parser.add_argument('--refine-within', type=float, default=1.5, metavar='F',
+                        help='refine only starts whose RMS is at most F times the best '
+                             'start\'s, >= 1 (default 1.5; inf = the --refine best)')
     parser.add_argument('--profile-points', type=int, default=9,
                         help='grid points of each 1-D profile (default 9, 0 = none)')
     parser.add_argument('--setpoint', type=float, default=0.1,
@@ -105,6 +112,12 @@ def run(args: argparse.Namespace) -> int:
     if args.starts < 1 or args.refine < 0 or args.max_nfev < 1 or args.profile_points < 0:
         raise UsageError('--starts >= 1, --refine >= 0, --max-nfev >= 1 and '
                          '--profile-points >= 0 are needed')
+    if not 0.0 <= args.jacobian_reuse <= 1.0:
+        raise UsageError(f'--jacobian-reuse {args.jacobian_reuse!r} is outside the allowed '
+                         'range [0, 1]')
+    if not args.refine_within >= 1.0:
+        raise UsageError(f'--refine-within {args.refine_within!r} is outside the allowed '
+                         'range: >= 1')
     if args.jobs is not None and args.jobs < 1:
         raise UsageError(f'--jobs {args.jobs!r} is outside the allowed range: >= 1')
     check_output_file(args.out, '--out')    # before a fit of minutes, not after it
@@ -114,7 +127,9 @@ def run(args: argparse.Namespace) -> int:
         free = resolve_free(args.free, base, parse_bounds(args.bounds))
         reference = _reference(args)
         options = FitOptions(starts=args.starts, refine=args.refine, max_nfev=args.max_nfev,
-                             profile_points=args.profile_points, seed=args.seed)
+                             profile_points=args.profile_points, seed=args.seed,
+                             jacobian_reuse=args.jacobian_reuse,
+                             refine_within=args.refine_within)
     except (CalibrationError, ParameterError) as error:
         raise UsageError(str(error)) from None
     except ValueError as error:   # a setpoint the sizes cannot reach, from the batch
