@@ -60,16 +60,24 @@ def conclusions(levels, settling_times_s) -> dict:
 
 def timed_fit(name, reference, base, free, options, executor, jobs):
     load = os.getloadavg()[0]
+    cpu_before = _cpu_s()
     began = time.perf_counter()
     try:
         result = calibrate(reference, base, free, options, executor, jobs=jobs)
     finally:
         executor.close()
     wall = time.perf_counter() - began
-    print(f'{name}: {result.simulations} simulations in {wall:.1f} s '
-          f'({result.simulations / wall:.1f} runs/s, {jobs} job(s)); load average {load:.1f} '
+    cpu = _cpu_s() - cpu_before
+    print(f'{name}: {result.simulations} simulations in {wall:.1f} s wall, {cpu:.1f} s CPU '
+          f'(this process and its pool; {jobs} job(s)); load average {load:.1f} '
           f'before, {os.getloadavg()[0]:.1f} after; RMS {result.rms:.6f} s', flush=True)
-    return result, wall
+    return result, wall, cpu
+
+
+def _cpu_s() -> float:
+    """CPU seconds of this process and of its ended children (the pool's processes)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
 
 
 def compare(old, new) -> tuple[bool, str]:
@@ -109,19 +117,21 @@ def main(argv: list[str] | None = None) -> int:
     reference = table_reference_from_csv(paper_table_iv_path())
     free = resolve_free(args.free, base)
     budget = dict(starts=args.starts, refine=args.refine, max_nfev=args.max_nfev)
-    baseline, wall_old = timed_fit('baseline', reference, base, free, FitOptions(**budget),
+    baseline, wall_old, cpu_old = timed_fit('baseline', reference, base, free, FitOptions(**budget),
                                    InProcessExecutor(), 1)
     fast_options = FitOptions(**budget, jacobian_reuse=0.5, refine_within=1.5)
-    result, wall = timed_fit('fast', reference, base, free, fast_options,
+    result, wall, cpu = timed_fit('fast', reference, base, free, fast_options,
                              InProcessExecutor(), args.jobs)
     ratio = wall_old / wall
     same, figures = compare(baseline, result)
-    print(f'speed-up {ratio:.2f}x (aim >= {AIM_RATIO:g}x: {"met" if ratio >= AIM_RATIO else "NOT met"}); '
+    print(f'speed-up {ratio:.2f}x in wall time (aim >= {AIM_RATIO:g}x: '
+          f'{"met" if ratio >= AIM_RATIO else "NOT met"}); {cpu_old / cpu:.2f}x less CPU, '
+          f'{baseline.simulations / result.simulations:.2f}x fewer simulations; '
           f'same answer within the Table IV tolerance: {"yes" if same else "NO"}\n  {figures}')
     for name in args.engines:
         if not (name.startswith('workers-') and name[8:].isdigit()):
             raise SystemExit(f'--engines {name!r}: use workers-N')
-        other, other_wall = timed_fit(name, reference, base, free, fast_options,
+        other, other_wall, _ = timed_fit(name, reference, base, free, fast_options,
                                       dask_executor(workers=int(name[8:])), 1)
         identical = {k: v for k, v in other.to_dict().items() if k != 'wall_time_s'} == \
             {k: v for k, v in result.to_dict().items() if k != 'wall_time_s'}
@@ -151,7 +161,8 @@ def main(argv: list[str] | None = None) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({'fit': result.to_dict(), 'baseline': baseline.to_dict(),
                                          'wall_time_s': wall, 'baseline_wall_time_s': wall_old,
-                                         'ratio': ratio, 'same_answer': same,
+                                         'ratio': ratio, 'cpu_ratio': cpu_old / cpu,
+                                         'same_answer': same,
                                          'paper': paper, 'twin': twin}, indent=2))
     if args.out:
         from pneu_twin.calibration import write_preset

@@ -13,7 +13,7 @@ import pytest
 from pneu_twin.calibration import (FitOptions, apply_values, calibrate, resolve_free,
                                    table_reference)
 from pneu_twin.calibration.engine_jobs import _Jacobian
-from pneu_twin.calibration.residuals import Evaluator, simulate_points
+from pneu_twin.calibration.residuals import Evaluator, point_residuals, simulate_points
 from pneu_twin.calibration.sim_pool import pool_is_open, simulation_pool
 from pneu_twin.model.closed_loop import StepScenario, settling_time_s, simulate_batch
 from pneu_twin.model.params import load_params
@@ -49,9 +49,13 @@ def test_pool_splits_batches_without_changing_a_bit(smooth_base, table):
     with simulation_pool(2, warm_up=smooth_base) as jobs:
         assert jobs == 2 and pool_is_open()
         pooled = simulate_points(table, smooth_base, free, points)
+        pooled_r = point_residuals(table, smooth_base, free, points)   # taken in the workers
         # the batch really ran in forked children (15 sets over 2 processes)
         assert len(multiprocessing.active_children()) >= 1
     assert not pool_is_open()
+    alone_r = point_residuals(table, smooth_base, free, points)
+    assert len(alone_r) == 3 and all(len(r) == len(LEVELS) for r in alone_r)
+    assert all(np.array_equal(a, b) for a, b in zip(alone_r, pooled_r))
     for row_alone, row_pooled in zip(alone, pooled):
         for a, b in zip(row_alone, row_pooled):
             assert a.params == b.params

@@ -19,7 +19,7 @@ from ..model.params import PlantParams
 from ..study.sizes import sized_params
 from .free import FreeParameter, apply_values
 from .reference_data import Reference, ReferenceItem
-from .sim_pool import pool_is_open, simulate_sets
+from .sim_pool import pool_is_open, residuals_of_sets, simulate_sets
 
 
 def item_params(base: PlantParams, item: ReferenceItem) -> PlantParams:
@@ -45,6 +45,18 @@ def scale_areas(params: PlantParams, factor: float) -> PlantParams:
         for name, cyl in (('cylinder_a', params.cylinder_a), ('cylinder_b', params.cylinder_b))})
 
 
+def _sets_by_scenario(reference: Reference, base: PlantParams, free: Sequence[FreeParameter],
+                      points: Sequence[Sequence[float]]
+                      ) -> dict[StepScenario, list[tuple[int, int, PlantParams]]]:
+    """(point index, item index, parameter set) of every pair, grouped by scenario."""
+    sets: dict[StepScenario, list[tuple[int, int, PlantParams]]] = {}
+    for p, values in enumerate(points):
+        point_base = apply_values(base, free, values)
+        for i, item in enumerate(reference.items):
+            sets.setdefault(item.scenario, []).append((p, i, item_params(point_base, item)))
+    return sets
+
+
 def simulate_points(reference: Reference, base: PlantParams, free: Sequence[FreeParameter],
                     points: Sequence[Sequence[float]]) -> list[list[SimulationResult]]:
     """Simulate every item at every point (values in the free parameters' units).
@@ -52,11 +64,7 @@ def simulate_points(reference: Reference, base: PlantParams, free: Sequence[Free
     :returns: ``results[point][item]``.
     """
     n_items = len(reference.items)
-    sets: dict[StepScenario, list[tuple[int, int, PlantParams]]] = {}
-    for p, values in enumerate(points):
-        point_base = apply_values(base, free, values)
-        for i, item in enumerate(reference.items):
-            sets.setdefault(item.scenario, []).append((p, i, item_params(point_base, item)))
+    sets = _sets_by_scenario(reference, base, free, points)
     results: list[list[SimulationResult | None]] = [[None] * n_items for _ in points]
     # inside a simulation pool the batch is split over its processes (same results)
     run = simulate_sets if pool_is_open() else simulate_batch
@@ -64,6 +72,25 @@ def simulate_points(reference: Reference, base: PlantParams, free: Sequence[Free
         for (p, i, _), result in zip(group, run([s for _, _, s in group], scenario)):
             results[p][i] = result
     return results  # type: ignore[return-value]
+
+
+def point_residuals(reference: Reference, base: PlantParams, free: Sequence[FreeParameter],
+                    points: Sequence[Sequence[float]]) -> list[np.ndarray]:
+    """Each point's stacked residual vector (items in order); the same numbers as
+    :func:`simulate_points` then :func:`residuals_of`, which is what runs unless a
+    simulation pool is open: then each run's residuals are taken in its worker."""
+    if not pool_is_open():
+        return [np.concatenate(residuals_of(reference, results))
+                for results in simulate_points(reference, base, free, points)]
+    n_items = len(reference.items)
+    sets = _sets_by_scenario(reference, base, free, points)
+    parts: list[list[np.ndarray | None]] = [[None] * n_items for _ in points]
+    for scenario, group in sets.items():
+        observations = [reference.items[i].observation for _, i, _ in group]
+        for (p, i, _), r in zip(group, residuals_of_sets([s for _, _, s in group], scenario,
+                                                         observations)):
+            parts[p][i] = r
+    return [np.concatenate(row) for row in parts]  # type: ignore[arg-type]
 
 
 def residuals_of(reference: Reference, results: Sequence[SimulationResult]) -> list[np.ndarray]:
@@ -104,12 +131,12 @@ class Evaluator:
         keys = [np.asarray(u, dtype=np.float64).tobytes() for u in us]
         todo = [k for k, key in enumerate(keys) if key not in self._cache]
         if todo:
-            results = simulate_points(self.reference, self.base, self.free,
-                                      [self.values(us[k]) for k in todo])
+            residuals = point_residuals(self.reference, self.base, self.free,
+                                        [self.values(us[k]) for k in todo])
             self.simulations += len(todo) * len(self.reference.items)
             self.batches += 1
-            for k, point_results in zip(todo, results):
-                self.seed(us[k], np.concatenate(residuals_of(self.reference, point_results)))
+            for k, r in zip(todo, residuals):
+                self.seed(us[k], r)
         return [self._cache[key] for key in keys]
 
     def seed(self, u: Sequence[float], r: np.ndarray, simulated: bool = False) -> None:

@@ -20,6 +20,9 @@ import os
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
+from typing import Any
+
+import numpy as np
 
 from ..model.closed_loop import SimulationResult, StepScenario, simulate, simulate_batch
 from ..model.params import PlantParams
@@ -94,6 +97,34 @@ def simulate_sets(param_sets: Sequence[PlantParams],
     parts = _chunks(len(param_sets), min(CHUNKS_PER_JOB * jobs, len(param_sets)))
     futures = [pool.submit(simulate_batch, list(param_sets[a:b]), scenario) for a, b in parts]
     out: list[SimulationResult] = []
+    for future in futures:
+        out.extend(future.result())
+    return out
+
+
+def _observed_residuals(param_sets: list[PlantParams], scenario: StepScenario,
+                        observations: list[Any]) -> list[np.ndarray]:
+    return [observation.residuals(result) for observation, result
+            in zip(observations, simulate_batch(param_sets, scenario))]
+
+
+def residuals_of_sets(param_sets: Sequence[PlantParams], scenario: StepScenario,
+                      observations: Sequence[Any]) -> list[np.ndarray]:
+    """Each set's ``observation.residuals`` of its run, the runs on the open pool.
+
+    The residuals are taken in the worker that ran the set, so only they come back
+    (a table's one number per set instead of a 5 s run's arrays); the same numbers
+    as taking them here.
+
+    :param observations: one per set, with a ``residuals(result)`` method.
+    """
+    if not _active:
+        return _observed_residuals(list(param_sets), scenario, list(observations))
+    pool, jobs = _active[-1]
+    parts = _chunks(len(param_sets), min(CHUNKS_PER_JOB * jobs, len(param_sets)))
+    futures = [pool.submit(_observed_residuals, list(param_sets[a:b]), scenario,
+                           list(observations[a:b])) for a, b in parts]
+    out: list[np.ndarray] = []
     for future in futures:
         out.extend(future.result())
     return out
