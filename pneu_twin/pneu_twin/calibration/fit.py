@@ -22,7 +22,7 @@ hop or an overshoot crosses the band edge.  So:
    difference is the slope averaged over a window 5 % wide: a point moved by a
    fraction of it sees nearly the same window), and a start is refined only when
    its RMS is within ``refine_within`` times the best start's (a local fit here
-   gains 0.2-15 % of its start's RMS, never the factor a far worse start needs).
+   gains 0.2-13 % of its start's RMS, never the factor a far worse start needs).
 3. The answer is the best point **ever evaluated** (a search on plateaus can pass a
    better point than where it stops).
 
