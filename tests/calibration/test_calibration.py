@@ -231,11 +231,6 @@ def good_csv(tmp_path):
                                           'friction.coulomb_n=-5:100'],
      'the low end -5 N is not a physical parameter: cylinder_a.friction.coulomb_n = -5.0 is '
      'outside the allowed range'),
-    ('no processes', ['--jobs', '0'], '--jobs 0 is outside the allowed range: >= 1'),
-    ('reuse beyond the step', ['--jacobian-reuse', '1.5'],
-     '--jacobian-reuse 1.5 is outside the allowed range [0, 1]'),
-    ('refine below the best', ['--refine-within', 'nan'],
-     '--refine-within nan is outside the allowed range: >= 1'),
 ])
 def test_bad_parameters_exit_2_with_one_line(good_csv, case, extra, needle):
     done = pneu('--reference', good_csv, *extra)

@@ -112,3 +112,23 @@ def test_refine_within_one_refines_only_the_best_start(smooth_base, table):
         FitOptions(refine_within=0.5)
     with pytest.raises(ValueError, match=r'jacobian_reuse = 2 is outside \[0, 1\]'):
         FitOptions(jacobian_reuse=2)
+
+
+@pytest.mark.parametrize('flag, value, needle', [
+    ('--jobs', '0', '--jobs 0 is outside the allowed range: >= 1'),
+    ('--jacobian-reuse', '1.5', '--jacobian-reuse 1.5 is outside the allowed range [0, 1]'),
+    ('--refine-within', 'nan', '--refine-within nan is outside the allowed range: >= 1'),
+])
+def test_bad_economy_flags_are_refused_before_any_run(tmp_path, flag, value, needle):
+    """In-process (the subprocess path of a UsageError, one line and exit 2, is what
+    test_calibration's bad-input cases check)."""
+    import argparse
+
+    from pneu_twin.commands import calibrate as command
+    from pneu_twin.commands.usage import UsageError
+    parser = argparse.ArgumentParser()
+    command.add_arguments(parser)
+    args = parser.parse_args(['--reference', str(tmp_path / 'absent.csv'), flag, value])
+    with pytest.raises(UsageError) as refused:
+        command.run(args)
+    assert str(refused.value) == needle
