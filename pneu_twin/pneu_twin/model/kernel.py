@@ -21,7 +21,7 @@ import math
 import numba
 
 from .layout import *  # noqa: F401,F403  (kernel.X, kernel.N_PARAMS, ... for callers)
-from .layout import (A1, A2, AXIS_A, AXIS_B, B_CRIT, C_SONIC, DYN_COUPLED, JIT, KAPPA, K_SEAL,
+from .layout import (A1, A2, AXIS_A, AXIS_B, B_CRIT, C_SONIC, DYN_COUPLED, INLINE, JIT, KAPPA, K_SEAL,
                      L0, M_BODY_B, M_LOAD, M_PISTON, P_ATM, P_EXHAUST, P_SUPPLY, RHO0, ROD_ATM,
                      R_GAS, R_LAMINAR, SEAL_DISSIPATIVE, STROKE, T_GAS)
 
@@ -45,7 +45,7 @@ def flow_function(r, b, r_laminar):
     return math.sqrt(1.0 - s * s)
 
 
-@numba.njit(**JIT)
+@numba.njit(**INLINE)
 def mass_flow(p_from, p_to, opening, p, base):
     """Signed mass flow [kg/s] through one valve path from port ``p_from`` to ``p_to``.
 
@@ -60,7 +60,7 @@ def mass_flow(p_from, p_to, opening, p, base):
     return -scale * p_to * flow_function(p_from / p_to, p[base + B_CRIT], p[base + R_LAMINAR])
 
 
-@numba.njit(**JIT)
+@numba.njit(**INLINE)
 def chamber_flows(xr, p1, p2, p, base):
     """Mass flows into the cap and rod chambers [kg/s] for spool opening xr in [-1, 1]."""
     ps = p[base + P_SUPPLY]
@@ -70,7 +70,7 @@ def chamber_flows(xr, p1, p2, p, base):
     return -mass_flow(p1, pe, -xr, p, base), mass_flow(ps, p2, -xr, p, base)
 
 
-@numba.njit(**JIT)
+@numba.njit(**INLINE)
 def pressure_rates(x, v, p1, p2, m1, m2, p, base):
     """Chamber pressure rates [Pa/s], eqs. (7)-(10), every m taken as flow *into* its chamber."""
     a1 = p[base + A1]
@@ -82,7 +82,7 @@ def pressure_rates(x, v, p1, p2, m1, m2, p, base):
             p[KAPPA] / v2 * (rt * m2 + p2 * a2 * v))
 
 
-@numba.njit(**JIT)
+@numba.njit(**INLINE)
 def pneumatic_force(p1, p2, p, base):
     """Piston force of the chambers [N], eqs. (2)-(3) without the friction terms.
 
@@ -111,7 +111,7 @@ def spool_target(voltage, dead_zone):
     return min(1.0, max(-1.0, xr))
 
 
-@numba.njit(**JIT)
+@numba.njit(**INLINE)
 def mass_matrix(p):
     """The 2x2 mass matrix [kg] of the generalised coordinates (x_a, x_b): (m11, m12, m22).
 
@@ -127,7 +127,7 @@ def mass_matrix(p):
     return p[M_LOAD] + m_a + p[M_BODY_B] + m_b, 0.0, p[M_LOAD] + m_b
 
 
-@numba.njit(**JIT)
+@numba.njit(**INLINE)
 def axis_rates(x, v, p1, p2, xr, p, base):
     """Flows into both chambers, pressure rates and the pneumatic force of one axis."""
     m1, m2 = chamber_flows(xr, p1, p2, p, base)

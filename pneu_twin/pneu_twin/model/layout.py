@@ -29,4 +29,13 @@ X, V, P1, P2, XR = range(5)
 STATE_AXIS = 5
 N_STATE = 10
 
-JIT = dict(cache=True, fastmath=False)   # fastmath turned 5 V into a 6e-17 opening
+# fastmath turned 5 V into a 6e-17 opening, so IEEE arithmetic throughout.  error_model
+# 'numpy' drops the zero-divisor test numba puts before every division ('python' raises
+# ZeroDivisionError): the validated parameters keep every divisor of the model nonzero
+# (volumes, 1 - b, 5 V - dead zone, v_s, det of the mass matrix), so the bits are the same.
+JIT = dict(cache=True, fastmath=False, error_model='numpy')
+# The small functions the substep calls many times are inlined into it at numba-IR
+# level: a call that passes the parameter array costs a reference-count increment and
+# decrement (two out-of-line atomic calls) besides the call, and LLVM did not inline
+# them across the cached modules.  Same operations in the same order: the same bits.
+INLINE = dict(JIT, inline='always')

@@ -10,11 +10,11 @@ import numba
 from pneu_control.logic import p_law_voltage
 
 from .integrator import period_step
-from .layout import STATE_AXIS, X
+from .layout import INLINE, JIT, STATE_AXIS, X
 
-_p_law = numba.njit(cache=True)(p_law_voltage)
+_p_law = numba.njit(**INLINE)(p_law_voltage)
 
-@numba.njit(cache=True)
+@numba.njit(**JIT)
 def run_closed_loop(state, params, gains, before, after, step_index, n_steps, period, n_sub,
                     n_rest, states, commands, setpoints, mass_in, work):
     """Run every set's closed loop for ``n_steps`` control periods, recording each instant.

@@ -33,7 +33,7 @@ import math
 
 import numba
 
-from .layout import F_BREAK, F_COUL, JIT, K_SEAL, SEAL_DISSIPATIVE, V_STRIBECK
+from .layout import F_BREAK, F_COUL, INLINE, JIT, K_SEAL, SEAL_DISSIPATIVE, V_STRIBECK
 
 MAX_PIECES = 4   # a piece ends when an axis comes to rest: two axes, plus a spare
 _INF = math.inf
@@ -42,7 +42,7 @@ _ORDER_A = (0, 0, 0, 1, -1, 1, 1, -1, -1)
 _ORDER_B = (0, 1, -1, 0, 0, 1, -1, 1, -1)
 
 
-@numba.njit(**JIT)
+@numba.njit(**INLINE)
 def friction_level(v, p1, p2, p, base):
     """Velocity-dependent friction magnitude L(v) [N]: Coulomb, Stribeck peak, dissipative seal.
 
