@@ -14,13 +14,15 @@ from __future__ import annotations
 import math
 
 import numba
+import numpy as np
 
 from .kernel import axis_rates, mass_matrix, pneumatic_force, spool_target
-from .layout import (AXIS_A, AXIS_B, DEAD_ZONE, F_VISC, JIT, P1, P2, P_EXHAUST, STATE_AXIS,
-                     STROKE, TAU_SPOOL, V, X, XR)
+from .layout import (AXIS_A, AXIS_B, DEAD_ZONE, F_VISC, JIT, N_STATE, P1, P2, P_EXHAUST,
+                     STATE_AXIS, STROKE, TAU_SPOOL, V, X, XR)
 from .stick_slip import friction_level, move, solve_piece
 
 CORRECTOR_PASSES = 2
+N_SAVED = N_STATE + 4 + 2   # state, chamber masses, friction work
 
 
 @numba.njit(**JIT)
@@ -143,7 +145,7 @@ def _holds(state, p):
 
 
 @numba.njit(**JIT)
-def period_step(state, p, u, period, n_sub, n_rest, mass_in, work):
+def period_step(state, p, u, period, n_sub, n_rest, mass_in, work, saved):
     """Advance one set by one control period under constant commands.
 
     Substeps of ``period / n_sub``.  A period that starts with both pistons at rest
@@ -161,9 +163,13 @@ def period_step(state, p, u, period, n_sub, n_rest, mass_in, work):
     :param n_rest: substeps per period while both pistons rest (0: never try).
     :param mass_in: (4,) accumulated chamber masses [kg], updated.
     :param work: (2,) accumulated friction work [J], updated.
+    :param saved: (N_SAVED,) scratch for the start of a tried rest period, allocated
+        once by the caller (copies made here cost three heap allocations per rest period).
     """
     if n_rest > 0 and state[V] == 0.0 and state[STATE_AXIS + V] == 0.0:
-        saved, saved_mass, saved_work = state.copy(), mass_in.copy(), work.copy()
+        saved[:N_STATE] = state
+        saved[N_STATE:N_STATE + 4] = mass_in
+        saved[N_STATE + 4:] = work
         held = True
         for _ in range(n_rest):
             _substep(state, p, u, period / n_rest, mass_in, work)
@@ -172,9 +178,9 @@ def period_step(state, p, u, period, n_sub, n_rest, mass_in, work):
                 break
         if held and _holds(state, p):
             return
-        state[:] = saved
-        mass_in[:] = saved_mass
-        work[:] = saved_work
+        state[:] = saved[:N_STATE]
+        mass_in[:] = saved[N_STATE:N_STATE + 4]
+        work[:] = saved[N_STATE + 4:]
     h = period / n_sub
     for _ in range(n_sub):
         _substep(state, p, u, h, mass_in, work)
@@ -193,6 +199,7 @@ def advance(states, params, commands, period, n_sub, n_rest, mass_in, work):
     :param mass_in: (N, 4) accumulated mass into chambers a1, a2, b1, b2 [kg], updated.
     :param work: (N, 2) accumulated friction work of axes a and b [J] (>= 0), updated.
     """
+    saved = np.empty(N_SAVED)
     for i in range(states.shape[0]):
         period_step(states[i], params[i], commands[i], period, n_sub, n_rest, mass_in[i],
-                    work[i])
+                    work[i], saved)

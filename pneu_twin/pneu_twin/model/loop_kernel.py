@@ -6,10 +6,11 @@ offline loop and the controller node compute the same commands to the bit.
 from __future__ import annotations
 
 import numba
+import numpy as np
 
 from pneu_control.logic import p_law_voltage
 
-from .integrator import period_step
+from .integrator import N_SAVED, period_step
 from .layout import INLINE, JIT, STATE_AXIS, X
 
 _p_law = numba.njit(**INLINE)(p_law_voltage)
@@ -33,6 +34,7 @@ def run_closed_loop(state, params, gains, before, after, step_index, n_steps, pe
     :param work: (N, 2) accumulated friction work of axes a and b [J], updated.
     """
     u = commands[0, 0].copy()
+    saved = np.empty(N_SAVED)   # scratch of period_step, allocated once
     for i in range(state.shape[0]):
         s = state[i]
         for step in range(n_steps + 1):
@@ -43,4 +45,5 @@ def run_closed_loop(state, params, gains, before, after, step_index, n_steps, pe
             commands[step, i] = u
             setpoints[step, i] = target
             if step < n_steps:
-                period_step(s, params[i], u, period, n_sub, n_rest, mass_in[i], work[i])
+                period_step(s, params[i], u, period, n_sub, n_rest, mass_in[i], work[i],
+                            saved)
