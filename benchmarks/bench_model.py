@@ -11,6 +11,11 @@
   friction smoothed (``tanh(v / 1 mm/s)``, the former regularised model: LSODA cannot
   take a set-valued friction), kept here only as the baseline issue 3 measured against.
 
+Apart from the run times, the compile time: a fresh interpreter imports the model and
+runs one short step with an empty numba cache (cold: everything compiled) and with the
+cache just written (warm: what every later start pays); numba keeps the machine code
+on disk (``model/jit_cache.py``), so the cold figure is paid once per source change.
+
 Each figure is printed beside its aim.  Measure on an idle machine: the load average
 is printed at the start and the end.
 """
@@ -18,6 +23,10 @@ from __future__ import annotations
 
 import math
 import os
+import resource
+import subprocess
+import sys
+import tempfile
 import time
 
 import numba
@@ -117,6 +126,23 @@ def timed_both(fn, repeat: int = 1) -> tuple[float, float]:
     return best_wall, best_cpu
 
 
+_FIRST_STEP = ('from pneu_twin.model.closed_loop import StepScenario, simulate; '
+               'from pneu_twin.model.params import load_params; '
+               "simulate(load_params('paper'), StepScenario(0.1, 0.01))")
+
+
+def start_up(cache_dir: str) -> tuple[float, float]:
+    """Wall and CPU time [s] of a fresh interpreter importing the model and running one
+    10 ms step, with numba's cache in ``cache_dir`` (empty: the cold compile)."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    subprocess.run([sys.executable, '-c', _FIRST_STEP], env=env, check=True)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+
+
 def verdict(ok: bool) -> str:
     return 'met' if ok else 'NOT met'
 
@@ -139,6 +165,9 @@ def main() -> None:
     t_events = timed(lambda: [simulate_events(p, scenario) for p in sample]) / len(sample)
     simulate_lsoda(base, StepScenario(0.1, 0.01))    # compile the regularised rates
     t_lsoda = timed(lambda: [simulate_lsoda(p, scenario) for p in sample]) / len(sample)
+    with tempfile.TemporaryDirectory(prefix='pneu-numba-') as cache_dir:
+        cold, cold_cpu = start_up(cache_dir)
+        warm, warm_cpu = start_up(cache_dir)
     load_end = os.getloadavg()
     factor = scenario.duration_s / single
     factor_cpu = scenario.duration_s / single_cpu
@@ -168,6 +197,8 @@ def main() -> None:
     print(f'ratio factorial / event reference:      {ratio_events:8.4f}   aim < '
           f'{AIM_FACTORIAL_RATIO:.3f}: {verdict(ratio_events < AIM_FACTORIAL_RATIO)}')
     print(f'ratio single run / event reference run: {single / t_events:8.4f}')
+    print(f'start-up, import + first step, cold numba cache (compile): {cold:6.1f} s wall, '
+          f'{cold_cpu:6.1f} s CPU; cached: {warm:5.1f} s wall, {warm_cpu:5.1f} s CPU')
 
 
 if __name__ == '__main__':
