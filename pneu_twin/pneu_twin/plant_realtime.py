@@ -4,12 +4,24 @@ A steady-clock timer at the period steps the plant with the latest valid command
 publishes the new state; plant time follows the wall clock (a late tick integrates
 every period that is due and publishes the states of at most the last
 :data:`MAX_CATCH_UP` of them; more is an overrun, logged and counted, and leaves a gap
-in the published states, never a shifted clock).  A valve whose last command is older
-than ``command_timeout_s`` (or that never had one) is driven to 5 V (spool centred)
-and that is logged once, until commands come back.  The summary gives the achieved
-period, the delay from a state's publication to the receipt of the command answering
-it (p50/p99/max), how many times each valve was centred by the timeout and the
-longest gap between two commands of each valve.
+in the published states, never a shifted clock).
+
+A command's age is judged by what it answers, not by when it is handed over: it
+carries ``state_stamp``, the plant time of the state it answers, and plant time is
+wall time since the start, so its age at plant time ``t`` is ``t - state_stamp``
+however late DDS or a backed-up executor delivers it.  A command older than
+``command_timeout_s`` on receipt (or answering no state published yet) is stale:
+ignored, logged and counted, and it does not refresh its valve.  A valve whose held
+command becomes older than ``command_timeout_s`` at the plant time of a step (or that
+never had one) is driven to 5 V (spool centred) from that step on, and that is logged
+once, until commands come back.  So a dead controller's valve is centred within the
+timeout of the last state it answered (commands it sent before dying and the plant
+took up to seconds later, on a loaded machine, no longer hold it open).
+
+The summary gives the achieved period, the delay from a state's publication to the
+receipt of the command answering it (p50/p99/max), how many times each valve was
+centred by the timeout, the longest gap between the receipts of two accepted commands
+of each valve and the stale commands of each valve.
 """
 from __future__ import annotations
 
@@ -18,7 +30,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pneu_control.contract import AXES
+from pneu_control.contract import AXES, valve_topic
 from pneu_control.logic import VALVE_CENTRE_V
 
 from pneu_twin.plant_host import PlantHost
@@ -39,9 +51,12 @@ class RealtimeScheduler:
 
     def __init__(self, node: PlantHost) -> None:
         self._node = node
-        self._last_rx = {axis: None for axis in AXES}     # monotonic receipt of last valid
-        self._longest_gap_s = {axis: 0.0 for axis in AXES}   # between two valid commands
+        # plant time [ns] of the state the held command of each valve answers
+        self._answered_ns: dict[str, int | None] = {axis: None for axis in AXES}
+        self._last_rx = {axis: None for axis in AXES}  # monotonic receipt of last accepted
+        self._longest_gap_s = {axis: 0.0 for axis in AXES}   # between two accepted commands
         self._timeouts_per_valve = {axis: 0 for axis in AXES}
+        self._stale = {axis: 0 for axis in AXES}
         self._timed_out = {axis: True for axis in AXES}
         self._never_logged = {axis: False for axis in AXES}
         self._published_at: dict[int, float] = {}
@@ -52,6 +67,8 @@ class RealtimeScheduler:
         self._timeouts = 0
         self._started = False
         self._t0 = 0.0
+        self._origin_ns = 0          # plant time 0 in stamp time [ns]
+        self._latest_ns: int | None = None    # stamp of the latest published state
         self.overruns = 0
         self.unpublished_states = 0
         self._timer = node.create_timer(node.period_s, self._tick, clock=node.steady_clock)
@@ -70,7 +87,7 @@ class RealtimeScheduler:
             self._started = True
             self._t0 = now
             node.start_stamps_now()
-            self._published_at[node.publish_state()] = time.monotonic()
+            self._origin_ns = self._publish()
             return
         # plant time follows the wall clock: step every period that is due.  A late tick
         # publishes each state it catches up, up to MAX_CATCH_UP; beyond, the physics
@@ -91,39 +108,53 @@ class RealtimeScheduler:
                 node.finish()
                 return
 
-    def _voltage(self, axis: str, now: float) -> float:
-        """The held command of ``axis``, or 5 V when it is older than the timeout."""
+    def _publish(self) -> int:
+        """Publish the current state; its stamp [ns] (= plant time + origin)."""
+        t_ns = self._node.publish_state()
+        self._published_at[t_ns] = time.monotonic()
+        self._latest_ns = t_ns
+        return t_ns
+
+    def _voltage(self, axis: str, t_ns: int) -> float:
+        """The held command of ``axis`` at plant time ``t_ns`` (stamp time, ns), or 5 V
+        when it answers a state older than the timeout (or there is none)."""
         node = self._node
-        last = self._last_rx[axis]
-        if last is not None and now - last <= node.command_timeout_s:
+        answered = self._answered_ns[axis]
+        if answered is not None and (t_ns - answered) * 1e-9 <= node.command_timeout_s:
             return node.held[axis]
-        if not self._timed_out[axis] or (last is None and not self._never_logged[axis]):
-            if last is None:
+        if not self._timed_out[axis] or (answered is None and not self._never_logged[axis]):
+            if answered is None:
                 node.get_logger().warning(f'valve {axis}: no command yet; centred (5 V)')
                 self._never_logged[axis] = True
             else:
                 self._timeouts += 1
                 self._timeouts_per_valve[axis] += 1
                 node.get_logger().error(
-                    f'valve {axis}: last command {now - last:.4f} s old > '
-                    f'command_timeout_s {node.command_timeout_s:g} s; centred (5 V)')
+                    f'valve {axis}: last command {(t_ns - answered) * 1e-9:.4f} s old > '
+                    f'command_timeout_s {node.command_timeout_s:g} s; centred (5 V) '
+                    f'(it answered state_stamp {answered * 1e-9:.6f} s; plant time '
+                    f'{(t_ns - self._origin_ns) * 1e-9:.3f} s)')
         self._timed_out[axis] = True
         return VALVE_CENTRE_V
 
     def _step(self, now: float, publish: bool = True) -> None:
         node = self._node
-        node.plant.step(*(self._voltage(axis, now) for axis in AXES))
+        # the age is judged at the plant time of the step, so a late tick that
+        # integrates many periods centres a valve at the period its command expired
+        t_ns = self._origin_ns + node.plant.steps * node.period_ns
+        node.plant.step(*(self._voltage(axis, t_ns) for axis in AXES))
         if not publish:
             return
-        t_ns = node.publish_state()
+        t_ns = self._publish()
         self._step_times.append(now)
-        self._published_at[t_ns] = time.monotonic()
         old = t_ns - ANSWER_MEMORY * node.period_ns
         self._published_at.pop(old, None)
         self._answered.pop(old, None)
 
     def on_valve(self, axis: str, msg: Command) -> None:
-        """A command of ``axis``: held from now on if valid; its answer delay noted."""
+        """A command of ``axis``: its answer delay noted; held from now on if it answers
+        a published state no older than the timeout and its voltage is valid."""
+        node = self._node
         now = time.monotonic()
         t_ns = msg.state_stamp_ns
         sent = self._published_at.get(t_ns)
@@ -132,15 +163,29 @@ class RealtimeScheduler:
             if axis not in seen:
                 seen.add(axis)
                 self._delays.append(now - sent)
-        if self._node.valid_voltage(axis, msg) is None:
+        plant_now_ns = self._origin_ns + int(round((now - self._t0) * 1e9))
+        age_s = (plant_now_ns - t_ns) * 1e-9
+        if self._latest_ns is None or t_ns > self._latest_ns or \
+                age_s > node.command_timeout_s:
+            self._stale[axis] += 1
+            why = ('it answers no published state' if self._latest_ns is None or
+                   t_ns > self._latest_ns else
+                   f'{age_s:.4f} s old > command_timeout_s {node.command_timeout_s:g} s')
+            node.get_logger().warning(
+                f'ignored stale command on {valve_topic(axis)}: state_stamp '
+                f'{t_ns * 1e-9:.6f} s, {why} ({self._stale[axis]} so far)',
+                throttle_duration_sec=1.0)
+            return      # the held command keeps its age
+        if node.valid_voltage(axis, msg) is None:
             return      # refused: the held command keeps its age
         last = self._last_rx[axis]
         if last is not None and now - last > self._longest_gap_s[axis]:
             self._longest_gap_s[axis] = now - last
         self._last_rx[axis] = now
+        self._answered_ns[axis] = t_ns
         if self._timed_out[axis]:
             self._timed_out[axis] = False
-            self._node.get_logger().info(f'valve {axis}: commands arriving')
+            node.get_logger().info(f'valve {axis}: commands arriving')
 
     def summary(self) -> str:
         """One line of run figures."""
@@ -157,8 +202,10 @@ class RealtimeScheduler:
                  if delays.size else 'no answers')
         timeouts = ' '.join(f'{a} {self._timeouts_per_valve[a]}' for a in AXES)
         gaps = ' '.join(f'{a} {self._longest_gap_s[a] * 1e3:.1f} ms' for a in AXES)
+        stale = ' '.join(f'{a} {self._stale[a]}' for a in AXES)
         return (f'realtime summary: {node.plant.steps} steps, {period}, {delay}, '
                 f'timeouts {self._timeouts} (centred by command_timeout_s '
                 f'{node.command_timeout_s:g} s: {timeouts}), longest command gap {gaps}, '
+                f'stale commands {stale}, '
                 f'refused {node.refused_commands}, overruns {self.overruns} '
                 f'({self.unpublished_states} states integrated but not published)')

@@ -1,5 +1,5 @@
 """Real-time mode over real DDS: plant time follows the wall clock; a dead controller's
-valve is centred.
+valve is centred within the timeout of the last state it answered.
 
 The plant, both controllers and the splitter run as separate processes; this
 process publishes a setpoint, records the states, and reads when the plant published
@@ -74,6 +74,8 @@ def test_realtime_period_and_command_timeout():
             assert recorder.spin_until(lambda: published.drain() >= end_ns, 30.0)
             published.close()
             window = published.published_between(start_ns, end_ns)
+            assert len(window) > 1, (f'{len(window)} states published in '
+                                     f'{(end_ns - start_ns) * 1e-9:.3f} s', plant.output()[-3000:])
             stamps, lag_s = window[:, 0], (window[:, 1] - window[:, 0]) * 1e-9
             window_s = (end_ns - start_ns) * 1e-9     # WINDOW_S, more if this process starved
             report = (f'{len(window)} states published in {window_s:.3f} s, plant time behind '
@@ -99,9 +101,19 @@ def test_realtime_period_and_command_timeout():
             assert recorder.spin_until(lambda: plant.wait_for_line('valve b: last command', 0),
                                        30.0), plant.output()
             line = next(l for l in plant.lines if 'valve b: last command' in l)
+            print(line)
             detected_s = (log_stamp_ns(line) - kill_ns) * 1e-9
-            # the plant checks the age on every tick, and a tick is at most LAG_MAX_S late
-            # (asserted above); the last command came before the kill
+            # the held command answered a state B received before it was killed (its
+            # stamp: the plant time of that state, which is wall time) ...
+            answered_ns = int(round(float(re.search(r'answered state_stamp ([\d.]+) s',
+                                                    line).group(1)) * 1e9))
+            assert answered_ns <= kill_ns + CLOCK_READ_S * 1e9, (kill_ns, line)
+            # ... and the plant judges a command's age by that stamp, not by when DDS or
+            # its executor hands the command over (a plant backed up under load took the
+            # commands B sent before dying up to 3.5 s after the kill and, timing them
+            # from their receipt, centred the valve 4.6 s after it): so the valve is
+            # centred TIMEOUT_S after that state, logged by a tick at most LAG_MAX_S late
+            # (asserted above)
             assert detected_s < TIMEOUT_S + LAG_MAX_S, (detected_s, line)
             # ... and the plant keeps running: A's plant time advances 0.3 s more (by
             # stamps, not by a count of states: a starved plant rightly leaves some
@@ -111,8 +123,10 @@ def test_realtime_period_and_command_timeout():
             assert recorder.spin_until(lambda: a_arrivals[-1][0] >= resumed_ns, 5.0), \
                 plant.output()[-3000:]
             assert plant.returncode is None
+            # the age is judged at the plant time of each step, so even a late tick that
+            # integrates many periods centres the valve in the period the command expired
             age = float(line.split('last command ')[1].split(' s old')[0])
-            assert TIMEOUT_S <= age < TIMEOUT_S + 0.05, line
+            assert TIMEOUT_S < age <= TIMEOUT_S + PERIOD_NS * 1e-9 + 1e-4, line
     finally:
         if setpoint is not None:
             setpoint.close()

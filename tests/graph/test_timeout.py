@@ -3,8 +3,9 @@
 A real-time graph (plant, two controllers, splitter; separate processes) runs with two
 busy CPU loops beside it on the 2-core machine for a few seconds after both
 controllers answer, at the plant's default ``command_timeout_s``.  The plant's summary
-must count no valve centred by the timeout, and its longest command gap must be below
-the timeout (the figure the default was chosen from, benchmarks/bench_graph.py).
+must count no valve centred by the timeout and no stale command (one answering a state
+older than the timeout when the plant takes it), and its longest command gap must be
+below the timeout (the figure the default was chosen from, benchmarks/bench_graph.py).
 """
 from __future__ import annotations
 
@@ -48,8 +49,10 @@ def test_no_timeout_with_two_busy_loops_at_the_default():
         launcher.stop()
     out = plant.output()
     summary = next(line for line in plant.lines if 'realtime summary' in line)
+    print(summary)
     assert f'command_timeout_s {DEFAULT_COMMAND_TIMEOUT_S:g} s: a 0 b 0' in summary, summary
     assert 'last command' not in out, out[-3000:]
+    assert 'stale commands a 0 b 0,' in summary, summary
     gaps = [float(g) for g in re.search(r'longest command gap a ([\d.]+) ms b ([\d.]+) ms',
                                         summary).groups()]
     assert 0 < max(gaps) < DEFAULT_COMMAND_TIMEOUT_S * 1e3, summary
