@@ -15,8 +15,9 @@
    of the command answering it (p50/p99);
 4. command timeout: the real-time graph for REALTIME_TIMEOUT_S with the valve
    timeout out of the way (60 s), once as the machine is and once with two busy CPU
-   loops beside it: answer delays (p50/p99/max) and the longest gap between two
-   commands of each valve, the figure ``command_timeout_s`` must exceed (the plant's
+   loops beside it: answer delays (p50/p99/max), the longest gap between two
+   commands of each valve and the oldest a held command got (by the state it
+   answers) before the next, the figure ``command_timeout_s`` must exceed (the plant's
    default is chosen from these, see DEFAULT_COMMAND_TIMEOUT_S in plant_node.py);
    then the default itself under the two loops, counting timeouts;
 5. discovery: how long a new participant takes to see a publisher already on the
@@ -177,14 +178,18 @@ def command_timeout_figures() -> None:
             line = run_graph(False, REALTIME_TIMEOUT_S, {'command_timeout_s': 60.0})
         delay = re.search(r'answer delay (.*?\(n \d+\))', line).group(1)
         gap = re.search(r'longest command gap (a [\d.]+ ms b [\d.]+ ms)', line).group(1)
+        # what the timeout sees: a held command's age (plant time - state_stamp) when
+        # the next replaces it, the answer delay plus the gap
+        oldest = re.search(r'oldest held command (a [\d.]+ ms b [\d.]+ ms)', line).group(1)
         print(f'real time {REALTIME_TIMEOUT_S:g} s, {busy} busy loops beside, load '
-              f'{os.getloadavg()[0]:.2f}: answer delay {delay}; longest command gap {gap}',
-              flush=True)
+              f'{os.getloadavg()[0]:.2f}: answer delay {delay}; longest command gap {gap}; '
+              f'oldest held command {oldest}', flush=True)
     with BusyLoops(2):
         line = run_graph(False, REALTIME_TIMEOUT_S)
     centred = re.search(r'timeouts (\d+ \(.*?\))', line).group(1)
+    stale = re.search(r'stale commands (a \d+ b \d+)', line).group(1)
     print(f'default command_timeout_s {DEFAULT_COMMAND_TIMEOUT_S:g} s, 2 busy loops, '
-          f'{REALTIME_TIMEOUT_S:g} s: timeouts {centred}', flush=True)
+          f'{REALTIME_TIMEOUT_S:g} s: timeouts {centred}, stale commands {stale}', flush=True)
 
 
 def discovery_s() -> float:

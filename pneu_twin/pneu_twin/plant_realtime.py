@@ -21,7 +21,9 @@ took up to seconds later, on a loaded machine, no longer hold it open).
 The summary gives the achieved period, the delay from a state's publication to the
 receipt of the command answering it (p50/p99/max), how many times each valve was
 centred by the timeout, the longest gap between the receipts of two accepted commands
-of each valve and the stale commands of each valve.
+of each valve, the stale commands of each valve and the oldest each valve's held
+command got before the next replaced it (plant time - ``state_stamp``: the answer
+delay plus the gap, the figure the timeout must exceed).
 """
 from __future__ import annotations
 
@@ -55,6 +57,9 @@ class RealtimeScheduler:
         self._answered_ns: dict[str, int | None] = {axis: None for axis in AXES}
         self._last_rx = {axis: None for axis in AXES}  # monotonic receipt of last accepted
         self._longest_gap_s = {axis: 0.0 for axis in AXES}   # between two accepted commands
+        # the oldest a held command got (plant time - state_stamp) before the next replaced
+        # it: what the timeout sees, the answer delay plus the gap
+        self._oldest_held_s = {axis: 0.0 for axis in AXES}
         self._timeouts_per_valve = {axis: 0 for axis in AXES}
         self._stale = {axis: 0 for axis in AXES}
         self._timed_out = {axis: True for axis in AXES}
@@ -182,6 +187,10 @@ class RealtimeScheduler:
         if last is not None and now - last > self._longest_gap_s[axis]:
             self._longest_gap_s[axis] = now - last
         self._last_rx[axis] = now
+        held_ns = self._answered_ns[axis]
+        if held_ns is not None and not self._timed_out[axis]:
+            self._oldest_held_s[axis] = max(self._oldest_held_s[axis],
+                                            (plant_now_ns - held_ns) * 1e-9)
         self._answered_ns[axis] = t_ns
         if self._timed_out[axis]:
             self._timed_out[axis] = False
@@ -203,9 +212,10 @@ class RealtimeScheduler:
         timeouts = ' '.join(f'{a} {self._timeouts_per_valve[a]}' for a in AXES)
         gaps = ' '.join(f'{a} {self._longest_gap_s[a] * 1e3:.1f} ms' for a in AXES)
         stale = ' '.join(f'{a} {self._stale[a]}' for a in AXES)
+        oldest = ' '.join(f'{a} {self._oldest_held_s[a] * 1e3:.1f} ms' for a in AXES)
         return (f'realtime summary: {node.plant.steps} steps, {period}, {delay}, '
                 f'timeouts {self._timeouts} (centred by command_timeout_s '
                 f'{node.command_timeout_s:g} s: {timeouts}), longest command gap {gaps}, '
-                f'stale commands {stale}, '
+                f'stale commands {stale}, oldest held command {oldest}, '
                 f'refused {node.refused_commands}, overruns {self.overruns} '
                 f'({self.unpublished_states} states integrated but not published)')

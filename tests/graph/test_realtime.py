@@ -90,8 +90,8 @@ def test_realtime_period_and_command_timeout():
             # a state is published once due, never ahead of the wall clock ...
             assert lag_s.min() > -CLOCK_READ_S, report
             # ... and never far behind it
-            assert np.median(lag_s) < LAG_MEDIAN_S, report
-            assert lag_s.max() < LAG_MAX_S, report
+            assert np.median(lag_s) < LAG_MEDIAN_S, (report, plant.output()[-3000:])
+            assert lag_s.max() < LAG_MAX_S, (report, plant.output()[-3000:])
             # --- a killed controller: its valve is centred within the timeout.  Timed by
             # the plant's own log stamp (its system clock), not by when this process reads
             # the line: beside two busy loops this process was seen starved for 2 s.

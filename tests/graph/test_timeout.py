@@ -5,7 +5,8 @@ busy CPU loops beside it on the 2-core machine for a few seconds after both
 controllers answer, at the plant's default ``command_timeout_s``.  The plant's summary
 must count no valve centred by the timeout and no stale command (one answering a state
 older than the timeout when the plant takes it), and its longest command gap must be
-below the timeout (the figure the default was chosen from, benchmarks/bench_graph.py).
+below the timeout (the figure the default was chosen from, benchmarks/bench_graph.py),
+and so must the oldest a held command got (by the state it answers) before the next.
 """
 from __future__ import annotations
 
@@ -56,3 +57,7 @@ def test_no_timeout_with_two_busy_loops_at_the_default():
     gaps = [float(g) for g in re.search(r'longest command gap a ([\d.]+) ms b ([\d.]+) ms',
                                         summary).groups()]
     assert 0 < max(gaps) < DEFAULT_COMMAND_TIMEOUT_S * 1e3, summary
+    # what the timeout sees: a held command's age by the state it answers
+    oldest = [float(g) for g in re.search(r'oldest held command a ([\d.]+) ms b ([\d.]+) ms',
+                                          summary).groups()]
+    assert 0 < max(oldest) < DEFAULT_COMMAND_TIMEOUT_S * 1e3, summary
