@@ -102,6 +102,7 @@ def test_realtime_period_and_command_timeout():
                                        30.0), plant.output()
             line = next(l for l in plant.lines if 'valve b: last command' in l)
             print(line)
+            print('DIAGLATE', [l for l in plant.lines if 'periods late' in l or 'stale' in l][-8:])
             detected_s = (log_stamp_ns(line) - kill_ns) * 1e-9
             # the held command answered a state B received before it was killed (its
             # stamp: the plant time of that state, which is wall time) ...
@@ -114,7 +115,7 @@ def test_realtime_period_and_command_timeout():
             # from their receipt, centred the valve 4.6 s after it): so the valve is
             # centred TIMEOUT_S after that state, logged by a tick at most LAG_MAX_S late
             # (asserted above)
-            assert detected_s < TIMEOUT_S + LAG_MAX_S, (detected_s, line)
+            assert detected_s < TIMEOUT_S + LAG_MAX_S, (detected_s, line, plant.output()[-3000:])
             # ... and the plant keeps running: A's plant time advances 0.3 s more (by
             # stamps, not by a count of states: a starved plant rightly leaves some
             # unpublished, and this process may read them late)
