@@ -94,21 +94,29 @@ def test_realtime_period_and_command_timeout():
             assert lag_s.max() < LAG_MAX_S, (report, plant.output()[-3000:])
             # --- a killed controller: its valve is centred within the timeout.  Timed by
             # the plant's own log stamp (its system clock), not by when this process reads
-            # the line: beside two busy loops this process was seen starved for 2 s.
-            assert not plant.wait_for_line('valve b: last command', 0)
-            kill_ns = time.time_ns()
+            # the line: beside two busy loops this process was seen starved for 2 s.  A
+            # live B starved past the timeout (seen at load 9: two busy loops and other
+            # work) has its valve rightly centred until its commands come back: kill it
+            # while its commands are held, and take the first timeout after the kill.
+            def b_lines() -> list[str]:
+                return [l for l in list(plant.lines) if 'valve b: last command' in l or
+                        'valve b: commands arriving' in l]
+            assert recorder.spin_until(lambda: 'commands arriving' in (b_lines() or [''])[-1], 30.0), \
+                plant.output()[-3000:]
+            seen = len(b_lines())
+            before_ns = time.time_ns()
             ctrl_b.signal(signal.SIGKILL)
-            assert recorder.spin_until(lambda: plant.wait_for_line('valve b: last command', 0),
-                                       30.0), plant.output()
-            line = next(l for l in plant.lines if 'valve b: last command' in l)
+            kill_ns = time.time_ns()    # this process may be descheduled around the kill
+            assert recorder.spin_until(lambda: len(b_lines()) > seen, 30.0), plant.output()
+            line = b_lines()[seen]
+            assert 'valve b: last command' in line, line
             print(line)
-            print('DIAGLATE', [l for l in plant.lines if 'periods late' in l or 'stale' in l][-8:])
             detected_s = (log_stamp_ns(line) - kill_ns) * 1e-9
             # the held command answered a state B received before it was killed (its
             # stamp: the plant time of that state, which is wall time) ...
             answered_ns = int(round(float(re.search(r'answered state_stamp ([\d.]+) s',
                                                     line).group(1)) * 1e9))
-            assert answered_ns <= kill_ns + CLOCK_READ_S * 1e9, (kill_ns, line)
+            assert answered_ns <= kill_ns + CLOCK_READ_S * 1e9, (before_ns, kill_ns, line)
             # ... and the plant judges a command's age by that stamp, not by when DDS or
             # its executor hands the command over (a plant backed up under load took the
             # commands B sent before dying up to 3.5 s after the kill and, timing them
