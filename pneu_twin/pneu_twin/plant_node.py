@@ -40,7 +40,8 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from pneu_control.contract import (AXES, CLOCK_PERIOD_S, CLOCK_TOPIC, COMMAND_TIMEOUT_S,
                                    CONTROL_PERIOD_S,
-                                   STATE_QOS as STATE_QOS_SPEC, state_topic, valve_topic)
+                                   STATE_QOS as STATE_QOS_SPEC, VALVE_QOS as VALVE_QOS_SPEC,
+                                   state_topic, valve_topic)
 from pneu_control.graph_guard import CHECK_GRAPH, GraphGuard, is_run_id, new_run_id
 from pneu_control.logic import STROKE_RANGE, VALVE_CENTRE_V
 from pneu_control.node_parameters import declare
@@ -58,6 +59,7 @@ from pneu_twin.plant_realtime import RealtimeScheduler
 MODES = ('lockstep', 'realtime')
 # the twin's default (pneu_control.contract, where the measurements behind it are noted)
 DEFAULT_COMMAND_TIMEOUT_S = COMMAND_TIMEOUT_S
+REALTIME_VALVE_DEPTH = 1     # keep-last depth of the plant's valve readers in real time
 POSITION_RANGE = Range(0.0, STROKE_RANGE.high)    # an initial position [m], before the preset's stroke
 
 PARAMETERS = (
@@ -133,9 +135,16 @@ class PlantNode(Node):
                             for axis in AXES}
         self._clock_pub = (self.create_publisher(ClockMsg, CLOCK_TOPIC, CLOCK_QOS)
                            if self.mode == 'lockstep' else None)
+        # real time holds only the newest command of each valve, so its reader keeps the
+        # last REALTIME_VALVE_DEPTH: a plant behind its commands on a loaded machine skips
+        # the older ones instead of working through seconds of them while its timer waits
+        # behind them in the EventsExecutor's queue (issue 12: 8.5 s without a tick).
+        # Lock-step needs every answer.
+        valve_qos = (VALVE_QOS if self.mode == 'lockstep'
+                     else profile(VALVE_QOS_SPEC, depth=REALTIME_VALVE_DEPTH))
         self._valve_subs = {
             axis: self.create_subscription(ValveCommand, valve_topic(axis),
-                                           lambda data, a=axis: self._on_valve(a, data), VALVE_QOS,
+                                           lambda data, a=axis: self._on_valve(a, data), valve_qos,
                                            qos_overriding_options=overridable(), raw=True)
             for axis in AXES}
         # latest valid command per axis (5 V before any)
