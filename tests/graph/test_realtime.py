@@ -1,5 +1,5 @@
 """Real-time mode over real DDS: plant time follows the wall clock; a dead controller's
-valve is centred.
+valve is centred within the timeout of the last state it answered.
 
 The plant, both controllers and the splitter run as separate processes; this
 process publishes a setpoint, records the states, and reads when the plant published
@@ -74,6 +74,8 @@ def test_realtime_period_and_command_timeout():
             assert recorder.spin_until(lambda: published.drain() >= end_ns, 30.0)
             published.close()
             window = published.published_between(start_ns, end_ns)
+            assert len(window) > 1, (f'{len(window)} states published in '
+                                     f'{(end_ns - start_ns) * 1e-9:.3f} s', plant.output()[-3000:])
             stamps, lag_s = window[:, 0], (window[:, 1] - window[:, 0]) * 1e-9
             window_s = (end_ns - start_ns) * 1e-9     # WINDOW_S, more if this process starved
             report = (f'{len(window)} states published in {window_s:.3f} s, plant time behind '
@@ -88,21 +90,40 @@ def test_realtime_period_and_command_timeout():
             # a state is published once due, never ahead of the wall clock ...
             assert lag_s.min() > -CLOCK_READ_S, report
             # ... and never far behind it
-            assert np.median(lag_s) < LAG_MEDIAN_S, report
-            assert lag_s.max() < LAG_MAX_S, report
+            assert np.median(lag_s) < LAG_MEDIAN_S, (report, plant.output()[-3000:])
+            assert lag_s.max() < LAG_MAX_S, (report, plant.output()[-3000:])
             # --- a killed controller: its valve is centred within the timeout.  Timed by
             # the plant's own log stamp (its system clock), not by when this process reads
-            # the line: beside two busy loops this process was seen starved for 2 s.
-            assert not plant.wait_for_line('valve b: last command', 0)
-            kill_ns = time.time_ns()
+            # the line: beside two busy loops this process was seen starved for 2 s.  A
+            # live B starved past the timeout (seen at load 9: two busy loops and other
+            # work) has its valve rightly centred until its commands come back: kill it
+            # while its commands are held, and take the first timeout after the kill.
+            def b_lines() -> list[str]:
+                return [l for l in list(plant.lines) if 'valve b: last command' in l or
+                        'valve b: commands arriving' in l]
+            assert recorder.spin_until(lambda: 'commands arriving' in (b_lines() or [''])[-1], 30.0), \
+                plant.output()[-3000:]
+            seen = len(b_lines())
+            before_ns = time.time_ns()
             ctrl_b.signal(signal.SIGKILL)
-            assert recorder.spin_until(lambda: plant.wait_for_line('valve b: last command', 0),
-                                       30.0), plant.output()
-            line = next(l for l in plant.lines if 'valve b: last command' in l)
+            kill_ns = time.time_ns()    # this process may be descheduled around the kill
+            assert recorder.spin_until(lambda: len(b_lines()) > seen, 30.0), plant.output()
+            line = b_lines()[seen]
+            assert 'valve b: last command' in line, line
+            print(line)
             detected_s = (log_stamp_ns(line) - kill_ns) * 1e-9
-            # the plant checks the age on every tick, and a tick is at most LAG_MAX_S late
-            # (asserted above); the last command came before the kill
-            assert detected_s < TIMEOUT_S + LAG_MAX_S, (detected_s, line)
+            # the held command answered a state B received before it was killed (its
+            # stamp: the plant time of that state, which is wall time) ...
+            answered_ns = int(round(float(re.search(r'answered state_stamp ([\d.]+) s',
+                                                    line).group(1)) * 1e9))
+            assert answered_ns <= kill_ns + CLOCK_READ_S * 1e9, (before_ns, kill_ns, line)
+            # ... and the plant judges a command's age by that stamp, not by when DDS or
+            # its executor hands the command over (a plant backed up under load took the
+            # commands B sent before dying up to 3.5 s after the kill and, timing them
+            # from their receipt, centred the valve 4.6 s after it): so the valve is
+            # centred TIMEOUT_S after that state, logged by a tick at most LAG_MAX_S late
+            # (asserted above)
+            assert detected_s < TIMEOUT_S + LAG_MAX_S, (detected_s, line, plant.output()[-3000:])
             # ... and the plant keeps running: A's plant time advances 0.3 s more (by
             # stamps, not by a count of states: a starved plant rightly leaves some
             # unpublished, and this process may read them late)
@@ -111,8 +132,10 @@ def test_realtime_period_and_command_timeout():
             assert recorder.spin_until(lambda: a_arrivals[-1][0] >= resumed_ns, 5.0), \
                 plant.output()[-3000:]
             assert plant.returncode is None
+            # the age is judged at the plant time of each step, so even a late tick that
+            # integrates many periods centres the valve in the period the command expired
             age = float(line.split('last command ')[1].split(' s old')[0])
-            assert TIMEOUT_S <= age < TIMEOUT_S + 0.05, line
+            assert TIMEOUT_S < age <= TIMEOUT_S + PERIOD_NS * 1e-9 + 1e-4, line
     finally:
         if setpoint is not None:
             setpoint.close()
