@@ -25,6 +25,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E
 from pneu_control.contract import (CLOCK_TOPIC, SETPOINT_A_TOPIC, SETPOINT_B_TOPIC,  # noqa: E402
                                    SETPOINT_TOPIC, STATE_A_TOPIC, STATE_B_TOPIC, VALVE_A_TOPIC,
                                    VALVE_B_TOPIC)
+from pneu_control.qos import STATE_QOS as STATE_PUBLISHER_QOS  # noqa: E402
 from pneu_interfaces.msg import CylinderState, Setpoint, ValveCommand  # noqa: E402
 from pneu_twin.bag import BagError, read_topics  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
@@ -34,7 +35,10 @@ INSTALLED_RECORDER = REPO / 'install' / 'pneu_twin' / 'lib' / 'pneu_twin' / 'rec
 STREAMS = {STATE_A_TOPIC: CylinderState, STATE_B_TOPIC: CylinderState,
            VALVE_A_TOPIC: ValveCommand, VALVE_B_TOPIC: ValveCommand, CLOCK_TOPIC: Clock}
 SETPOINTS = {SETPOINT_TOPIC: 0.1, SETPOINT_A_TOPIC: 0.09, SETPOINT_B_TOPIC: 0.01}
-STREAM_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+# the twin's publishers' QoS (reliable, keep-last 10,000): a depth-100 writer, which no
+# node has, loses samples to a recorder starved for 0.1 s beside busy loops, and the full-
+# disk test (no loss allowed in its prefix) failed once so under load (cause not proven)
+STREAM_QOS = STATE_PUBLISHER_QOS
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 RATE_HZ = 1000.0
