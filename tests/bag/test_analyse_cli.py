@@ -215,7 +215,11 @@ def test_per_axis_setpoints_from_another_step_are_flagged(capsys, tmp_path):
     write_with_mcap_ros2(stale, axis_setpoints=((-0.0, 0.0, 0.0), (0.001, 0.018, 0.002)))
     code, out, err = pneu(capsys, str(stale), '--json')
     assert code == 0, err
-    step = json.loads(out)['steps'][0]
+    result = json.loads(out)
+    # the pair at 1 ms answers a total the bag lacks: analysed as a step of its own, said so
+    assert [s['setpoint_m'] for s in result['steps']] == pytest.approx([0.02, 0.1])
+    assert any('1 setpoint(s) the splitter applied' in n for n in result['notes'])
+    step = result['steps'][1]
     text = ' | '.join(step['warnings'])
     assert 'setpoints disagree: A 18.000 mm + B 2.000 mm = 20.000 mm, the total is 100.000 mm' \
         in text

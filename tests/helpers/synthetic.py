@@ -57,7 +57,8 @@ def write_synthetic_run(path: str | os.PathLike[str], *, duration_s: float,
                         steps: Sequence[tuple[float, float]] = ((1.0, 0.1),),
                         tau_s: float = 0.1, compression: str = 'zstd',
                         chunk_size_bytes: int = 1024 * 1024, overwrite: bool = False,
-                        batch_s: float = 10.0) -> SyntheticRun:
+                        batch_s: float = 10.0,
+                        unrecorded_totals: Sequence[int] = ()) -> SyntheticRun:
     """Write a run of both cylinders following ``steps`` of the total setpoint.
 
     States are written in batches of ``batch_s`` so memory stays flat for long runs;
@@ -68,6 +69,9 @@ def write_synthetic_run(path: str | os.PathLike[str], *, duration_s: float,
     :param rate_hz: state rate per cylinder [Hz].
     :param steps: (time [s], total setpoint X [m]) of each setpoint message.
     :param tau_s: first-order time constant of both cylinders [s].
+    :param unrecorded_totals: indices into ``steps`` whose ``/pneu/setpoint`` sample is
+        left out (only the splitter's answers are written, as when the client left
+        before the recorder matched it).
     """
     events_a = [(t, SHARE_A * x) for t, x in steps]
     events_b = [(t, (1.0 - SHARE_A) * x) for t, x in steps]
@@ -77,7 +81,7 @@ def write_synthetic_run(path: str | os.PathLike[str], *, duration_s: float,
             writer.add_topic(topic, offered_qos=[LATCHED_QOS])
         for topic in (STATE_A_TOPIC, STATE_B_TOPIC):
             writer.add_topic(topic, offered_qos=[STATE_QOS])
-        pending = sorted(steps)
+        pending = sorted((t, x, k in unrecorded_totals) for k, (t, x) in enumerate(steps))
         n_samples = int(round(duration_s * rate_hz))
         per_batch = max(1, int(round(batch_s * rate_hz)))
         for first in range(0, n_samples, per_batch):
@@ -105,11 +109,13 @@ def write_synthetic_run(path: str | os.PathLike[str], *, duration_s: float,
     return SyntheticRun(tuple(steps), tau_s, counts)
 
 
-def _write_setpoints(writer: BagWriter, step: tuple[float, float]) -> None:
-    t_s, x_m = step
+def _write_setpoints(writer: BagWriter, step: tuple[float, float, bool]) -> None:
+    t_s, x_m, unrecorded = step
     stamp = int(round(t_s * 1e9))
     for topic, value in ((SETPOINT_TOPIC, x_m), (SETPOINT_A_TOPIC, SHARE_A * x_m),
                          (SETPOINT_B_TOPIC, (1.0 - SHARE_A) * x_m)):
+        if topic == SETPOINT_TOPIC and unrecorded:
+            continue
         writer.write(topic, cdr.encode_message(cdr.SETPOINT, {
             'header.stamp.sec': stamp // 1_000_000_000,
             'header.stamp.nanosec': stamp % 1_000_000_000, 'position': value}), stamp)

@@ -19,6 +19,7 @@ from pneu_control.contract import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_
 from ..bag.errors import BagError
 from ..bag.reader import stream_topics
 from ..bag.run_reader import RUN_TOPICS, read_run, setpoint_events
+from ..bag.splitter_answers import unrecorded_setpoints
 from ..bag.topic_columns import TopicData
 from .run_analysis import RunAnalysis, analyse_run
 from .step import DEFAULT_BAND
@@ -37,6 +38,16 @@ class _Feed:
         self.analysis = analysis
         self.by_stamp: dict[str, bool] = {}
         self.seen: set[str] = set()
+        self.setpoints: dict[str, list[TopicData]] = {topic: [] for topic in _SETPOINT_OF}
+
+    def setpoint_data(self, topic: str) -> TopicData | None:
+        """Every sample of a setpoint topic fed so far, in one (None: none)."""
+        parts = self.setpoints[topic]
+        if not parts:
+            return None
+        return TopicData(parts[0].msgtype, np.concatenate([p.log_time_ns for p in parts]),
+                         {k: np.concatenate([p.columns[k] for p in parts])
+                          for k in parts[0].columns})
 
     def __call__(self, topic: str, data: TopicData) -> None:
         if len(data):
@@ -44,6 +55,7 @@ class _Feed:
         if not len(data):
             return
         if topic in _SETPOINT_OF:
+            self.setpoints[topic].append(data)      # a few samples: kept for the check below
             events = setpoint_events(data)
             self.analysis.add_setpoints(_SETPOINT_OF[topic], events.t_s, events.position_m)
             return
@@ -71,6 +83,8 @@ def analyse_bag(path: str | os.PathLike[str], band: float = DEFAULT_BAND) -> Run
         contents = stream_topics(path, RUN_TOPICS, feed)
         if contents is None:
             raise NotStreamable('the file has no sound index')
+        if len(unrecorded_setpoints(*(feed.setpoint_data(t) for t in _SETPOINT_OF)).t_s):
+            raise NotStreamable('totals recovered from the splitter\'s answers')
         # The errors of read_run, in its order.
         missing = [t for t in (STATE_A_TOPIC, STATE_B_TOPIC) if t not in feed.seen]
         if missing:

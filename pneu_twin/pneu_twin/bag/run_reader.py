@@ -23,6 +23,7 @@ from pneu_control.contract import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_
 from ..run import AxisSeries, Run, SetpointEvents
 from .errors import BagError
 from .reader import read_topics
+from .splitter_answers import merged, recovery_note, unrecorded_setpoints
 from .topic_columns import TopicData
 
 
@@ -80,7 +81,9 @@ def read_run(path: str | os.PathLike[str]) -> Run:
     States are timed by ``header.stamp`` (``log_time`` when a topic has no stamps),
     setpoints by ``header.stamp`` when it is on the run's clock, else by ``log_time``
     (their receipt; see :func:`setpoint_events`), in seconds of the run's clock (sim
-    time in sim-time runs); samples sorted by time.
+    time in sim-time runs); samples sorted by time.  A total setpoint the splitter
+    answered but the bag lacks is taken from its answers, with a note
+    (:mod:`.splitter_answers`).
 
     :param path: an ``.mcap`` file or a rosbag2 bag folder.
     :raises BagError: not an MCAP file; no messages on ``/pneu/a/state`` or
@@ -96,11 +99,15 @@ def read_run(path: str | os.PathLike[str]) -> Run:
         present = ', '.join(sorted(contents.topics) + list(contents.other_topics)) or 'none'
         raise BagError(f'{path}: no state messages on {" and ".join(missing)}{cut} '
                        f'(topics in the bag: {present})')
+    total, a, b = (contents.topics.get(t) for t in (SETPOINT_TOPIC, SETPOINT_A_TOPIC,
+                                                     SETPOINT_B_TOPIC))
+    setpoint, notes = setpoint_events(total), contents.notes
+    recovered = unrecorded_setpoints(total, a, b)
+    if len(recovered.t_s):       # a client that left before the recorder matched it
+        setpoint, notes = merged(setpoint, recovered), (*notes, recovery_note(recovered))
     run = Run(a=_axis(contents.topics[STATE_A_TOPIC]), b=_axis(contents.topics[STATE_B_TOPIC]),
-              setpoint=setpoint_events(contents.topics.get(SETPOINT_TOPIC)),
-              setpoint_a=setpoint_events(contents.topics.get(SETPOINT_A_TOPIC)),
-              setpoint_b=setpoint_events(contents.topics.get(SETPOINT_B_TOPIC)),
-              truncated=contents.truncated, source=str(path), notes=contents.notes,
+              setpoint=setpoint, setpoint_a=setpoint_events(a), setpoint_b=setpoint_events(b),
+              truncated=contents.truncated, source=str(path), notes=notes,
               losses=contents.losses)
     if len(run.setpoint.t_s) == 0:
         raise BagError(f'{path}: no setpoint on {SETPOINT_TOPIC}{cut}, so no step to analyse')
