@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+import time
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
@@ -260,15 +261,19 @@ class PlantNode(Node):
         self.wrap_up(stopped=stop.done())
 
     def wrap_up(self, stopped: bool) -> None:
-        """After the spin: a run that ended as asked (its duration, no stop signal, no
-        rival) waits for its last states to be acknowledged, so readers have them."""
-        if self.done.done() and self.conflict is None and not stopped:
+        """After the spin, unless a rival ended it: wait (bounded) for the last states
+        to be acknowledged, after a stop signal too.  A plant that left at once would
+        take with it what a lagging recorder had not yet received (its reliable
+        writers are gone): the bag would end early with no gap to count."""
+        if self.conflict is None and (self.done.done() or stopped):
             self.flush()
 
     def flush(self, timeout_s: float = 2.0) -> None:
-        """Wait (bounded) until the subscribers acknowledged the last states."""
+        """Wait until the subscribers acknowledged the last states, ``timeout_s`` [s] at
+        most in all (within the stop watchdog's deadline, whatever the reader count)."""
+        deadline = time.monotonic() + timeout_s
         for pub in self._state_pubs.values():
-            pub.wait_for_all_acked(Duration(seconds=timeout_s))
+            pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
 
 
 def _plant_params(values: dict[str, Any]):
