@@ -10,6 +10,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Setpoint.msg"
   "msg/CylinderState.msg"
   "msg/ValveCommand.msg"
+  "msg/RunEnd.msg"
   DEPENDENCIES std_msgs builtin_interfaces
 )
 

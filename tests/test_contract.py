@@ -17,6 +17,7 @@ SETPOINT = ('pneu_interfaces/msg/Setpoint', (1, 'reliable', 'transient_local'))
 STATE = ('pneu_interfaces/msg/CylinderState', (10_000, 'reliable', 'volatile'))
 VALVE = ('pneu_interfaces/msg/ValveCommand', (10_000, 'reliable', 'volatile'))
 CLOCK = ('rosgraph_msgs/msg/Clock', (10_000, 'reliable', 'volatile'))
+RUN_END = ('pneu_interfaces/msg/RunEnd', (1, 'reliable', 'transient_local'))
 TOPICS = {
     '/pneu/setpoint': SETPOINT,
     '/pneu/a/setpoint': SETPOINT,
@@ -26,6 +27,7 @@ TOPICS = {
     '/pneu/a/valve': VALVE,
     '/pneu/b/valve': VALVE,
     '/clock': CLOCK,
+    '/pneu/plant/run_end': RUN_END,
 }
 
 

@@ -12,6 +12,7 @@ message type or a QoS setting.
 | ``/pneu/a/state``, ``/pneu/b/state``   | reliable    | volatile        | keep_last 10000 | lock-step needs every state delivered |
 | ``/pneu/a/valve``, ``/pneu/b/valve``   | reliable    | volatile        | keep_last 10000 | lock-step advances only on an answer; an answer must not be dropped |
 | ``/clock``                             | reliable    | volatile        | keep_last 10000 | lock-step only, every :data:`CLOCK_PERIOD_S` of sim time (10 ms); rosgraph convention is best-effort, reliable lets subscribers of either kind match |
+| ``/pneu/plant/run_end``                | reliable    | transient_local | keep_last 1    | the plant's end-of-run record, once: a recorder still running when the plant ends gets it even if it matched late |
 
 Why 10000 and not 10: the handshake partners (plant, controllers) never have more
 than one sample in flight, so for them depth 1 would do; the depth is for the
@@ -50,12 +51,16 @@ SETPOINT_TYPE = 'pneu_interfaces/msg/Setpoint'
 CYLINDER_STATE_TYPE = 'pneu_interfaces/msg/CylinderState'
 VALVE_COMMAND_TYPE = 'pneu_interfaces/msg/ValveCommand'
 CLOCK_TYPE = 'rosgraph_msgs/msg/Clock'
+RUN_END_TYPE = 'pneu_interfaces/msg/RunEnd'
 
 # --- topic names -----------------------------------------------------------------------
 AXES: tuple[str, ...] = ('a', 'b')
 SETPOINT_TOPIC = '/pneu/setpoint'
 CLOCK_TOPIC = '/clock'
 _NAMESPACE = '/pneu'
+# The plant's end-of-run record: what it published (states per axis, the last one's
+# stamp) and how the run ended, so a recording's missing tail can be told.
+RUN_END_TOPIC = f'{_NAMESPACE}/plant/run_end'
 
 
 def _check_axis(axis: str) -> str:
@@ -112,6 +117,7 @@ SETPOINT_QOS = QosSpec(depth=1, durability='transient_local')
 STATE_QOS = QosSpec(depth=STREAM_DEPTH)
 VALVE_QOS = QosSpec(depth=STREAM_DEPTH)
 CLOCK_QOS = QosSpec(depth=STREAM_DEPTH)
+RUN_END_QOS = QosSpec(depth=1, durability='transient_local')
 # The other subscriptions of a setpoint input.  A reliable transient_local reader
 # refuses volatile writers, so beside SETPOINT_QOS (latched setpoints, served to a
 # late joiner) a setpoint input also subscribes reliable/volatile (ROS's default
@@ -154,6 +160,7 @@ TWIN_TOPICS: tuple[TwinTopic, ...] = (
     *(TwinTopic(state_topic(axis), CYLINDER_STATE_TYPE, STATE_QOS) for axis in AXES),
     *(TwinTopic(valve_topic(axis), VALVE_COMMAND_TYPE, VALVE_QOS) for axis in AXES),
     TwinTopic(CLOCK_TOPIC, CLOCK_TYPE, CLOCK_QOS),
+    TwinTopic(RUN_END_TOPIC, RUN_END_TYPE, RUN_END_QOS),
 )
 TOPICS_BY_NAME: dict[str, TwinTopic] = {topic.name: topic for topic in TWIN_TOPICS}
 

@@ -74,6 +74,7 @@ class StopWatchdog:
         self._signals = set(signals)
         self._lock = threading.Lock()
         self._armed = False
+        self._disarmed = threading.Event()     # set: the clean-up completed, no exit
         self._read, write = socket.socketpair()
         write.setblocking(False)
         self._write = write
@@ -100,7 +101,8 @@ class StopWatchdog:
         threading.Thread(target=self._expire, name='stop-deadline', daemon=True).start()
 
     def _expire(self) -> None:
-        threading.Event().wait(self.deadline_s)
+        if self._disarmed.wait(self.deadline_s):
+            return      # the clean-up completed in time (disarm)
         print(f'{self.name}: warning: still not stopped {self.deadline_s:g} s after the stop '
               'began (stuck in ROS clean-up); ending without it. Stacks:',
               file=sys.__stderr__, flush=True)
@@ -109,11 +111,17 @@ class StopWatchdog:
 
     @property
     def armed(self) -> bool:
-        return self._armed
+        return self._armed and not self._disarmed.is_set()
+
+    def disarm(self) -> None:
+        """The clean-up completed: cancel the deadline (the process lives on, e.g. a
+        Python caller of a composed graph doing more work).  Idempotent."""
+        self._disarmed.set()
 
     def close(self) -> None:
         """Stop watching (the signal wake-up fd is restored).  Only for a watchdog that
-        was never armed: once a stop has begun it guards the process to its end."""
+        was never armed or is disarmed: once a stop has begun it guards the process until
+        :meth:`disarm` says the clean-up completed (a node process: to its end)."""
         signal.set_wakeup_fd(self._previous_fd)
         self._write.close()
         self._read.close()
@@ -167,11 +175,23 @@ class StopSignals:
 
     def restore(self) -> None:
         """Put the previous handlers back.  An armed watchdog stays armed until the process
-        ends (a hang may still come, e.g. in rclpy's exit handlers); one that never was
+        ends (a hang may still come, e.g. in rclpy's exit handlers) or
+        :meth:`cleanup_finished` disarms it; one that never was
         (the node did not start, or nothing stopped it) is closed."""
         for signum, handler in self._previous.items():
             signal.signal(signum, handler)
         if self._watchdog is not None and not self._watchdog.armed:
+            self._watchdog.close()
+            self._watchdog = None
+
+
+    def cleanup_finished(self) -> None:
+        """The clean-up completed (nodes destroyed, ``try_shutdown`` and :meth:`restore`
+        returned): the watchdog is disarmed and closed, so a process that goes on (a
+        Python caller of :func:`pneu_twin.composed.run_composed`) is not ended 4 s later.
+        A clean-up that hangs never gets here, and the armed watchdog still ends it."""
+        if self._watchdog is not None:
+            self._watchdog.disarm()
             self._watchdog.close()
             self._watchdog = None
 

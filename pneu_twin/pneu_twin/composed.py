@@ -23,7 +23,10 @@ Stopping, the same contract as the processes (:mod:`pneu_control.runtime`):
   (:func:`pneu_twin.recorder_node.drain`; a second signal skips it), closes the bag
   and prints its counts; last the nodes are destroyed and the context shut down.
 - The stop watchdog is armed when that destruction begins, not at the signal: the
-  recorder may need more than the watchdog's 4 s to drain and close a large bag.
+  recorder may need more than the watchdog's 4 s to drain and close a large bag.  It
+  is disarmed once ``try_shutdown`` and the restore of the signal handlers have
+  returned, so a caller that goes on in the same process (another run, a study) is
+  not ended 4 s later; a clean-up that hangs never gets there and is still ended.
 
 Executors: ``'events'`` (default, chosen by measurement) spins every node, the
 recorder's too, on rclpy's EventsExecutor (the recorder's only callbacks are steady
@@ -198,6 +201,7 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
             node.destroy_node()
         rclpy.try_shutdown(context=context)
         stop.restore()
+        stop.cleanup_finished()     # clean: disarmed, so the caller's process lives on
 
 
 class _Done:

@@ -55,6 +55,7 @@ from pneu_twin.model.params import ParameterError, load_params
 from pneu_twin.model.plant import CommandError, Plant, check_voltage
 from pneu_twin.plant_lockstep import LockstepScheduler
 from pneu_twin.plant_realtime import RealtimeScheduler
+from pneu_twin.plant_run_end import RunEndRecord
 
 MODES = ('lockstep', 'realtime')
 # the twin's default (pneu_control.contract, where the measurements behind it are noted)
@@ -157,6 +158,7 @@ class PlantNode(Node):
             if self.mode == 'lockstep':
                 topics.append(CLOCK_TOPIC)
             self.guard = GraphGuard(self, 'plant', topics, on_conflict=self._on_conflict)
+        self.run_end = RunEndRecord(self)     # /pneu/plant/run_end at the end (plant_run_end)
         self.scheduler = (LockstepScheduler(self, int(values['wait_for_subscribers']))
                           if self.mode == 'lockstep' else RealtimeScheduler(self))
         self.get_logger().info(
@@ -192,6 +194,7 @@ class PlantNode(Node):
             self._state_pubs[axis].publish(pack_state(
                 t_ns, self._frame, value.position_m, value.velocity_m_s, value.pressure_cap_pa,
                 value.pressure_rod_pa))
+        self.run_end.note(t_ns, self.plant.steps)
         return t_ns
 
     def valid_voltage(self, axis: str, msg: Command) -> float | None:
@@ -264,6 +267,7 @@ class PlantNode(Node):
         rival) waits for its last states to be acknowledged, so readers have them."""
         if self.done.done() and self.conflict is None and not stopped:
             self.flush()
+        self.run_end.publish(self)     # after the flush: the record follows the last states
 
     def flush(self, timeout_s: float = 2.0) -> None:
         """Wait (bounded) until the subscribers acknowledged the last states."""

@@ -24,12 +24,13 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 
-from pneu_control.contract import (CLOCK_TYPE, CYLINDER_STATE_TYPE, SETPOINT_TYPE,
+from pneu_control.contract import (CLOCK_TYPE, CYLINDER_STATE_TYPE, RUN_END_TYPE, SETPOINT_TYPE,
                                    TOPICS_BY_NAME, VALVE_COMMAND_TYPE)
-from pneu_interfaces.msg import CylinderState, Setpoint, ValveCommand
+from pneu_interfaces.msg import CylinderState, RunEnd, Setpoint, ValveCommand
 
 MESSAGE_CLASSES: dict[str, type] = {SETPOINT_TYPE: Setpoint, CYLINDER_STATE_TYPE: CylinderState,
-                                    VALVE_COMMAND_TYPE: ValveCommand, CLOCK_TYPE: Clock}
+                                    VALVE_COMMAND_TYPE: ValveCommand, CLOCK_TYPE: Clock,
+                                    RUN_END_TYPE: RunEnd}
 
 
 def message_class(msgtype: str) -> type:

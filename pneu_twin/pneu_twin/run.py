@@ -73,6 +73,8 @@ class Run:
     :param losses: per topic, the recorder's delivery counts (objects with
         ``received``, ``lost`` (None = unknown) and ``method``); None when unknown (a
         bag without the recorder's record); a simulation loses nothing (``{}``).
+    :param end_records: a recording's end-of-run records of the plant (RunEnd columns,
+        empty when it has none); None for a run that is not a recording (a simulation).
     """
 
     a: AxisSeries
@@ -84,6 +86,7 @@ class Run:
     source: str = ''
     notes: tuple[str, ...] = ()
     losses: dict[str, Any] | None = field(default_factory=dict)
+    end_records: dict[str, np.ndarray] | None = None
 
     def total_position_m(self) -> tuple[np.ndarray, np.ndarray]:
         """Total position X = x_a + x_b [m] on A's time base (B linearly interpolated).

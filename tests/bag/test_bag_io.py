@@ -21,7 +21,7 @@ from pneu_twin.bag.schemas import ros2msg_schema, type_hash
 from tests.helpers import REPO
 from tests.helpers.synthetic import write_synthetic_run
 
-TYPES = (cdr.SETPOINT, cdr.CYLINDER_STATE, cdr.VALVE_COMMAND, cdr.CLOCK)
+TYPES = (cdr.SETPOINT, cdr.CYLINDER_STATE, cdr.VALVE_COMMAND, cdr.CLOCK, cdr.RUN_END)
 
 
 def sample_fields(msgtype: str, k: int, frame_id: str) -> dict[str, object]:
@@ -37,6 +37,11 @@ def sample_fields(msgtype: str, k: int, frame_id: str) -> dict[str, object]:
     elif msgtype == cdr.CYLINDER_STATE:
         fields.update(position=base, velocity=-base / 3, pressure_cap=6e5 + k / 7,
                       pressure_rod=1.01325e5 - k / 9)
+    elif msgtype == cdr.RUN_END:
+        fields.update({'states_a': 5001 + k, 'states_b': 5000 + k, 'unpublished_states': k,
+                       'period': 1e-3 + base, 'last_state_a.sec': 5 + k,
+                       'last_state_a.nanosec': 7 * k, 'last_state_b.sec': 4 + k,
+                       'last_state_b.nanosec': 999_999_999 - k, 'ended': 1 + k % 2})
     else:
         fields.update({'voltage': 5.0 + base, 'state_stamp.sec': k, 'state_stamp.nanosec': 3 * k})
     return fields
@@ -139,6 +144,9 @@ def expected_column(msgtype: str, column: str, fields: dict[str, object]):
         return fields['header.stamp.sec'] * 10**9 + fields['header.stamp.nanosec']
     if column == 'state_stamp_ns':
         return fields['state_stamp.sec'] * 10**9 + fields['state_stamp.nanosec']
+    if column.startswith('last_state_'):
+        name = column.removesuffix('_ns')
+        return fields[f'{name}.sec'] * 10**9 + fields[f'{name}.nanosec']
     return fields[column]
 
 
@@ -196,10 +204,10 @@ def test_cdr_agrees_with_rclpys_serializer_both_ways():
     pytest.importorskip('rclpy')
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from pneu_interfaces.msg import CylinderState, Setpoint, ValveCommand
+    from pneu_interfaces.msg import CylinderState, RunEnd, Setpoint, ValveCommand
     from rosgraph_msgs.msg import Clock
     classes = {cdr.SETPOINT: Setpoint, cdr.CYLINDER_STATE: CylinderState,
-               cdr.VALVE_COMMAND: ValveCommand, cdr.CLOCK: Clock}
+               cdr.VALVE_COMMAND: ValveCommand, cdr.CLOCK: Clock, cdr.RUN_END: RunEnd}
     for msgtype, cls in classes.items():
         for k, frame_id in enumerate(['', 'a', 'base_link', 'x' * 13]):
             fields = sample_fields(msgtype, k, frame_id)

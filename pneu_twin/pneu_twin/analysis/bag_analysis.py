@@ -13,8 +13,8 @@ import os
 
 import numpy as np
 
-from pneu_control.contract import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC,
-                                   STATE_A_TOPIC, STATE_B_TOPIC)
+from pneu_control.contract import (RUN_END_TOPIC, SETPOINT_A_TOPIC, SETPOINT_B_TOPIC,
+                                   SETPOINT_TOPIC, STATE_A_TOPIC, STATE_B_TOPIC)
 
 from ..bag.errors import BagError
 from ..bag.reader import stream_topics
@@ -37,11 +37,15 @@ class _Feed:
         self.analysis = analysis
         self.by_stamp: dict[str, bool] = {}
         self.seen: set[str] = set()
+        self.end_records: list[dict[str, np.ndarray]] = []    # the plant's, as they come
 
     def __call__(self, topic: str, data: TopicData) -> None:
         if len(data):
             self.seen.add(topic)
         if not len(data):
+            return
+        if topic == RUN_END_TOPIC:
+            self.end_records.append(dict(data.columns))
             return
         if topic in _SETPOINT_OF:
             events = setpoint_events(data)
@@ -79,8 +83,10 @@ def analyse_bag(path: str | os.PathLike[str], band: float = DEFAULT_BAND) -> Run
                            f'(topics in the bag: {present})')
         if len(analysis.setpoint.t_s) == 0:
             raise BagError(f'{path}: no setpoint on {SETPOINT_TOPIC}, so no step to analyse')
+        records = {name: np.concatenate([r[name] for r in feed.end_records])
+                   for name in feed.end_records[0]} if feed.end_records else {}
         result = analysis.finish(losses=contents.losses, truncated=contents.truncated,
-                                 source=str(path), notes=contents.notes)
+                                 source=str(path), notes=contents.notes, end_records=records)
         if analysis.changes is None or len(analysis.changes.t_s) == 0:
             raise BagError(f'{path}: the setpoint on {SETPOINT_TOPIC} never changes, '
                            'so no step to analyse')

@@ -1,17 +1,15 @@
 """Every step of a run analysed for cylinder A, cylinder B and the total X = x_a + x_b.
 
-ROS-free: a :class:`~pneu_twin.run.Run` in (from a bag or from the offline
-simulation), a frozen :class:`RunAnalysis` out, shared by ``pneu analyse`` and
-``pneu simulate``.
+ROS-free: a :class:`~pneu_twin.run.Run` in (bag or offline simulation), a frozen
+:class:`RunAnalysis` out, shared by ``pneu analyse`` and ``pneu simulate``.
 
 A step starts at a change of the total setpoint (:meth:`Run.setpoint_changes`) and
 ends where the next one starts, or with the data.  A setpoint set before the first
 sample (latched before the run began) starts its step at the first sample: the run
-cannot tell how much earlier it was set.  Times are measured from the change
-of the total setpoint for all three responses, so the splitter's delay counts, as a
-user sees it.  A and B are judged against their own setpoints: the one in force at
-the end of the step (``/pneu/a/setpoint``, ``/pneu/b/setpoint``), None when the run
-has none.
+cannot tell how much earlier it was set.  Times are measured from the change of the
+total setpoint for all three responses, so the splitter's delay counts, as a user sees
+it.  A and B are judged against their own setpoints in force at the end of the step
+(``/pneu/a/setpoint``, ``/pneu/b/setpoint``), None when the run has none.
 
 Every step is checked (:mod:`.integrity`) and says what is wrong with its data in
 ``warnings``: gaps in the state stamps, the recorder's lost messages, per-axis
@@ -19,7 +17,8 @@ setpoints that do not add up to the total or are left over from an earlier step,
 step that ends before it starts, and every figure left unknown by a gap.  No figure
 is computed across a gap (see :mod:`.step`); X = x_a + x_b is not formed inside a gap
 of B's states.  A wall-clock bag's times are also given from its start
-(``t_step_from_start_s``), the absolute stamps kept.
+(``t_step_from_start_s``), the absolute stamps kept.  A recording's tail is checked
+against the plant's end-of-run record (:mod:`.tail`).
 """
 from __future__ import annotations
 
@@ -32,6 +31,7 @@ import numpy as np
 from ..run import MIN_STEP_M, Run, SetpointEvents
 from .integrity import find_gaps, gap_warning, loss_warnings, setpoint_warnings
 from .step import DEFAULT_BAND, DEFAULT_HOLD_FRACTION, NO_SAMPLES, StepFigures, step_figures
+from .tail import TailCheck, recorded_ends, with_tail
 
 # Times beyond this [s] are wall-clock (epoch) stamps, shown from the start of the run.
 EPOCH_LIKE_S = 1e5
@@ -81,6 +81,7 @@ class RunAnalysis:
     :param losses: per topic the recorder's counts (``received``, ``lost``,
         ``method``), None when unknown.
     :param origin_s: the run's first state [s].
+    :param tail: a recording's tail check (:mod:`.tail`); None if not a recording.
     """
 
     steps: tuple[StepAnalysis, ...]
@@ -90,6 +91,7 @@ class RunAnalysis:
     notes: tuple[str, ...] = ()
     losses: dict[str, Any] | None = None
     origin_s: float = 0.0
+    tail: TailCheck | None = None
 
     @property
     def wall_clock(self) -> bool:
@@ -102,7 +104,8 @@ class RunAnalysis:
         total/a/b with ``settling_time_s``, ``rise_time_s``, ``overshoot_pct``,
         ``peak_m``, ``final_m``, ``steady_state_error_m`` (None = null when undefined,
         not settled, or unknown for a gap: the step's ``warnings`` say which).
-        ``losses`` is null when unknown.  A truncated run adds ``"truncated": true``."""
+        ``losses`` is null when unknown.  A truncated run adds ``"truncated": true``, a
+        recording ``"tail"`` (:meth:`.tail.TailCheck.to_dict`)."""
         out: dict[str, Any] = {
             'start_s': self.origin_s,
             'losses': None if self.losses is None else
@@ -112,6 +115,8 @@ class RunAnalysis:
             'steps': [step.to_dict() for step in self.steps]}
         if self.truncated:
             out['truncated'] = True
+        if self.tail is not None:
+            out['tail'] = self.tail.to_dict()
         return out
 
     def to_json(self, indent: int | None = 2) -> str:
@@ -289,6 +294,7 @@ def analyse_run(run: Run, band: float = DEFAULT_BAND) -> RunAnalysis:
         parts = analyse_step(changes, k, context, responses, gaps)
         steps.append(parts.assemble(
             step_gap_lines(t_step, t_end, gaps, periods, context.origin_s), run_warnings))
-    return RunAnalysis(tuple(steps), band=band, truncated=run.truncated, source=run.source,
-                       notes=(*run.notes, *loss_notes), losses=run.losses,
-                       origin_s=first_sample)
+    return with_tail(RunAnalysis(tuple(steps), band=band, truncated=run.truncated,
+                                 source=run.source, notes=(*run.notes, *loss_notes),
+                                 losses=run.losses, origin_s=first_sample),
+                     run.end_records, recorded_ends(run.a.t_s, run.b.t_s))

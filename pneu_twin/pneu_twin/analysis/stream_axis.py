@@ -65,6 +65,7 @@ class StreamedAxis:
     spacings: _SpacingCounts = field(default_factory=_SpacingCounts)
     last_ns: int | None = None
     first_s: float | None = None
+    count: int = 0              # distinct states seen (a resent one counts once)
     # Bounds every judged spacing puts on 5 x the run's period (see the module docs).
     no_gap_max: float = -math.inf
     gap_min: float = math.inf
@@ -87,6 +88,7 @@ class StreamedAxis:
         else:
             keep[1:] = steps != 0
         t_new = times_ns[keep] / 1e9
+        self.count += len(t_new)
         if self.last_ns is not None:
             spacing_from = np.array([self.last_ns]) / 1e9   # as the whole run's t_s
         else:

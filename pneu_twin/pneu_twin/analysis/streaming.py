@@ -31,6 +31,7 @@ from .run_analysis import (EPOCH_LIKE_S, RunAnalysis, StepContext, StepParts, an
                            step_bounds, step_gap_lines, total_series)
 from .step import DEFAULT_BAND
 from .stream_axis import NotStreamable, StreamedAxis
+from .tail import with_tail
 
 
 @dataclass
@@ -201,10 +202,12 @@ class StreamingAnalysis:
 
     # -- the end ------------------------------------------------------------------
     def finish(self, *, losses: dict[str, Any] | None, truncated: bool = False, source: str = '',
-               notes: tuple[str, ...] = ()) -> RunAnalysis:
+               notes: tuple[str, ...] = (),
+               end_records: dict[str, np.ndarray] | None = None) -> RunAnalysis:
         """Analyse the last step and put the run-wide lines in every step.
 
         :param losses: the recorder's per-topic counts, None when unknown.
+        :param end_records: a recording's RunEnd columns (:mod:`.tail`); None: no recording.
         :raises NotStreamable: when the run's periods judge a spacing otherwise than
             the streaming did (the caller analyses the whole run).
         """
@@ -220,5 +223,8 @@ class StreamingAnalysis:
         steps = tuple(done.parts.assemble(
             step_gap_lines(done.t_step_s, done.t_end_s, done.gaps, periods, origin),
             run_warnings) for done in self.done)
-        return RunAnalysis(steps, band=self.band, truncated=truncated, source=source,
-                           notes=(*notes, *loss_notes), losses=losses, origin_s=first)
+        recorded = {name: (axis.count, None if axis.last_ns is None else axis.last_ns / 1e9)
+                    for name, axis in self.axes.items()}
+        return with_tail(RunAnalysis(steps, band=self.band, truncated=truncated, source=source,
+                                     notes=(*notes, *loss_notes), losses=losses, origin_s=first),
+                         end_records, recorded)

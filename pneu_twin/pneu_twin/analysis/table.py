@@ -49,6 +49,9 @@ def format_table(analysis: RunAnalysis) -> str:
         lines.append(f'run: {analysis.source}')
     if analysis.truncated:
         lines.append('TRUNCATED: the recording ends early; figures cover what was readable')
+    if analysis.tail is not None:      # a recording: is the run's end in it?
+        lines.append(('WARNING: ' if analysis.tail.status == 'incomplete' else '')
+                     + analysis.tail.line)
     lines += [f'note: {note}' for note in analysis.notes]
     origin = 0.0
     if analysis.wall_clock:

@@ -19,9 +19,14 @@ import numpy as np
 # The type names and columns are this codec's vocabulary: callers pass them in
 # (``cdr.decode_columns(cdr.CYLINDER_STATE, ...)``) and read them out.
 from .cdr_layout import (CLOCK, CLOCK_SIZE, COLUMNS, CYLINDER_STATE, DOUBLES,  # noqa: F401
-                         ENCAPSULATION_HEADER, SETPOINT, STRLEN_OFFSET, TAIL_BYTES,
-                         VALVE_COMMAND, CdrError, byte_order, check_type, first_double_offset,
-                         row_dtype)
+                         ENCAPSULATION_HEADER, RUN_END, RUN_END_TAIL, SETPOINT, STRLEN_OFFSET,
+                         TAIL_BYTES, VALVE_COMMAND, CdrError, byte_order, check_type,
+                         first_double_offset, row_dtype)
+
+# RunEnd's values as decode_message names them: counts and ``ended`` as int, ``period``
+# as float, the Times as ``last_state_a.sec`` and so on.
+_RUN_END_PATHS = {name: name.replace('_sec', '.sec').replace('_nanosec', '.nanosec')
+                  if name.startswith('last_state') else name for name, _, _ in RUN_END_TAIL}
 
 
 def serialized_size(msgtype: str, data: bytes | memoryview) -> int:
@@ -52,6 +57,13 @@ def _columns_of_rows(msgtype: str, rows: np.ndarray) -> dict[str, np.ndarray]:
     if msgtype == CLOCK:
         return {'clock_ns': _stamp_ns(rows['sec'], rows['nanosec'])}
     out = {'stamp_ns': _stamp_ns(rows['sec'], rows['nanosec'])}
+    if msgtype == RUN_END:
+        for name in ('states_a', 'states_b', 'unpublished_states', 'period', 'ended'):
+            out[name] = rows[name].astype(np.float64)
+        for axis in ('a', 'b'):
+            out[f'last_state_{axis}_ns'] = _stamp_ns(rows[f'last_state_{axis}_sec'],
+                                                     rows[f'last_state_{axis}_nanosec'])
+        return out
     for name in DOUBLES[msgtype]:
         out[name] = rows[name].astype(np.float64)
     if msgtype == VALVE_COMMAND:
@@ -176,6 +188,10 @@ def decode_message(msgtype: str, data: bytes | memoryview) -> dict[str, object]:
     out: dict[str, object] = {'header.stamp.sec': sec, 'header.stamp.nanosec': nanosec,
                               'header.frame_id': raw_id.split(b'\0', 1)[0].decode('utf-8')}
     offset = first_double_offset(strlen)
+    if msgtype == RUN_END:
+        for name, code, at in RUN_END_TAIL:
+            (out[_RUN_END_PATHS[name]],) = struct.unpack_from(endian + code, data, offset + at)
+        return out
     names = DOUBLES[msgtype]
     out.update(zip(names, struct.unpack_from(endian + 'd' * len(names), data, offset)))
     if msgtype == VALVE_COMMAND:
@@ -203,6 +219,12 @@ def encode_message(msgtype: str, values: Mapping[str, object], *,
                               int(values.get('header.stamp.nanosec', 0)), len(frame_id))
     body += frame_id
     body += b'\0' * (first_double_offset(len(frame_id)) - len(body))
+    if msgtype == RUN_END:
+        tail = bytearray(TAIL_BYTES[RUN_END])
+        for name, code, at in RUN_END_TAIL:
+            value = values.get(_RUN_END_PATHS[name], 0)
+            struct.pack_into(endian + code, tail, at, float(value) if code == 'd' else int(value))
+        return body + bytes(tail)
     names = DOUBLES[msgtype]
     body += struct.pack(endian + 'd' * len(names), *(float(values.get(n, 0.0)) for n in names))
     if msgtype == VALVE_COMMAND:
@@ -245,5 +267,12 @@ def encode_columns(msgtype: str, columns: Mapping[str, np.ndarray], *,
             fields[name] = np.asarray(columns[name], dtype=np.float64)
     if msgtype == VALVE_COMMAND:
         put_time('state_sec', 'state_nanosec', 'state_stamp_ns')
+    if msgtype == RUN_END:
+        for name in ('states_a', 'states_b', 'unpublished_states', 'period', 'ended'):
+            if name in columns:
+                fields[name] = np.asarray(columns[name])
+        for axis in ('a', 'b'):
+            put_time(f'last_state_{axis}_sec', f'last_state_{axis}_nanosec',
+                     f'last_state_{axis}_ns')
     block = rows.tobytes()
     return [block[i:i + row_bytes] for i in range(0, count * row_bytes, row_bytes)]

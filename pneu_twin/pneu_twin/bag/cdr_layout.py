@@ -12,6 +12,10 @@ Types (ROS 2 Jazzy definitions):
 - ``pneu_interfaces/msg/ValveCommand``: ``Header header``, ``float64 voltage``,
   ``Time state_stamp``
 - ``rosgraph_msgs/msg/Clock``: ``Time clock``
+- ``pneu_interfaces/msg/RunEnd``: ``Header header``, ``uint64 states_a``, ``states_b``,
+  ``unpublished_states``, ``float64 period``, ``Time last_state_a``, ``last_state_b``,
+  ``uint8 ended`` (the plant's end-of-run record; its counts are decoded as float64,
+  exact below 2**53)
 
 Layout (XCDR1): a 4-byte encapsulation header (``00 01`` little endian, ``00 00`` big
 endian, two option bytes), then the fields, each aligned to its own size counted from
@@ -28,14 +32,15 @@ from functools import lru_cache
 
 import numpy as np
 
-from pneu_control.contract import (CLOCK_TYPE, CYLINDER_STATE_TYPE, SETPOINT_TYPE,
-                                   VALVE_COMMAND_TYPE)
+from pneu_control.contract import (CLOCK_TYPE, CYLINDER_STATE_TYPE, RUN_END_TYPE,
+                                   SETPOINT_TYPE, VALVE_COMMAND_TYPE)
 
 # The codec's names for the contract's message types.
 SETPOINT = SETPOINT_TYPE
 CYLINDER_STATE = CYLINDER_STATE_TYPE
 VALVE_COMMAND = VALVE_COMMAND_TYPE
 CLOCK = CLOCK_TYPE
+RUN_END = RUN_END_TYPE
 
 # Columns decode_columns() returns per type: times as int64 [ns], the rest float64 in
 # the message's SI unit.
@@ -44,6 +49,8 @@ COLUMNS: dict[str, tuple[str, ...]] = {
     CYLINDER_STATE: ('stamp_ns', 'position', 'velocity', 'pressure_cap', 'pressure_rod'),
     VALVE_COMMAND: ('stamp_ns', 'voltage', 'state_stamp_ns'),
     CLOCK: ('clock_ns',),
+    RUN_END: ('stamp_ns', 'states_a', 'states_b', 'unpublished_states', 'period',
+              'last_state_a_ns', 'last_state_b_ns', 'ended'),
 }
 
 # The definition each decoder assumes: (type, name) of the type's own fields, nested
@@ -56,6 +63,10 @@ FIELDS: dict[str, tuple[tuple[str, str], ...]] = {
     VALVE_COMMAND: (('std_msgs/Header', 'header'), ('float64', 'voltage'),
                     ('builtin_interfaces/Time', 'state_stamp')),
     CLOCK: (('builtin_interfaces/Time', 'clock'),),
+    RUN_END: (('std_msgs/Header', 'header'), ('uint64', 'states_a'), ('uint64', 'states_b'),
+              ('uint64', 'unpublished_states'), ('float64', 'period'),
+              ('builtin_interfaces/Time', 'last_state_a'),
+              ('builtin_interfaces/Time', 'last_state_b'), ('uint8', 'ended')),
 }
 
 # float64 fields after the header, in order.
@@ -64,8 +75,15 @@ DOUBLES: dict[str, tuple[str, ...]] = {
     CYLINDER_STATE: ('position', 'velocity', 'pressure_cap', 'pressure_rod'),
     VALVE_COMMAND: ('voltage',),
 }
-# Bytes after the first float64 offset: the doubles, then ValveCommand's state_stamp.
-TAIL_BYTES = {SETPOINT: 8, CYLINDER_STATE: 32, VALVE_COMMAND: 16}
+# RunEnd after its header, from the first 8-aligned offset: (field, struct format,
+# offset [bytes]); the Times as their sec/nanosec pairs.
+RUN_END_TAIL = (('states_a', 'Q', 0), ('states_b', 'Q', 8), ('unpublished_states', 'Q', 16),
+                ('period', 'd', 24), ('last_state_a_sec', 'i', 32),
+                ('last_state_a_nanosec', 'I', 36), ('last_state_b_sec', 'i', 40),
+                ('last_state_b_nanosec', 'I', 44), ('ended', 'B', 48))
+# Bytes after the first float64 offset: the doubles, then ValveCommand's state_stamp;
+# RunEnd's fields.
+TAIL_BYTES = {SETPOINT: 8, CYLINDER_STATE: 32, VALVE_COMMAND: 16, RUN_END: 49}
 
 ENCAPSULATION_HEADER = 4
 STRLEN_OFFSET = 12          # encapsulation header + Time
@@ -102,7 +120,13 @@ def check_type(msgtype: str) -> None:
 def row_dtype(msgtype: str, endian: str, strlen: int, row_bytes: int) -> np.dtype:
     """numpy structured dtype of one message row of ``row_bytes`` bytes."""
     names, formats, offsets = ['sec', 'nanosec'], [endian + 'i4', endian + 'u4'], [4, 8]
-    if msgtype != CLOCK:
+    if msgtype == RUN_END:
+        start = first_double_offset(strlen)
+        names += [name for name, _, _ in RUN_END_TAIL]
+        formats += [endian + {'Q': 'u8', 'd': 'f8', 'i': 'i4', 'I': 'u4', 'B': 'u1'}[code]
+                    for _, code, _ in RUN_END_TAIL]
+        offsets += [start + at for _, _, at in RUN_END_TAIL]
+    elif msgtype != CLOCK:
         offset = first_double_offset(strlen)
         for name in DOUBLES[msgtype]:
             names.append(name)

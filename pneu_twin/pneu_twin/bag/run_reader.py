@@ -17,8 +17,8 @@ import os
 
 import numpy as np
 
-from pneu_control.contract import (SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, SETPOINT_TOPIC,
-                                   STATE_A_TOPIC, STATE_B_TOPIC)
+from pneu_control.contract import (RUN_END_TOPIC, SETPOINT_A_TOPIC, SETPOINT_B_TOPIC,
+                                   SETPOINT_TOPIC, STATE_A_TOPIC, STATE_B_TOPIC)
 
 from ..run import AxisSeries, Run, SetpointEvents
 from .errors import BagError
@@ -71,7 +71,13 @@ def setpoint_events(data: TopicData | None) -> SetpointEvents:
     return SetpointEvents(t_s=times[order] / 1e9, position_m=data.columns['position'][order])
 
 
-RUN_TOPICS = (SETPOINT_TOPIC, SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, STATE_A_TOPIC, STATE_B_TOPIC)
+RUN_TOPICS = (SETPOINT_TOPIC, SETPOINT_A_TOPIC, SETPOINT_B_TOPIC, STATE_A_TOPIC, STATE_B_TOPIC,
+              RUN_END_TOPIC)
+
+
+def end_records(data: TopicData | None) -> dict[str, np.ndarray]:
+    """The plant's end-of-run records (RunEnd columns); empty when the bag has none."""
+    return {} if data is None else dict(data.columns)
 
 
 def read_run(path: str | os.PathLike[str]) -> Run:
@@ -101,7 +107,8 @@ def read_run(path: str | os.PathLike[str]) -> Run:
               setpoint_a=setpoint_events(contents.topics.get(SETPOINT_A_TOPIC)),
               setpoint_b=setpoint_events(contents.topics.get(SETPOINT_B_TOPIC)),
               truncated=contents.truncated, source=str(path), notes=contents.notes,
-              losses=contents.losses)
+              losses=contents.losses,
+              end_records=end_records(contents.topics.get(RUN_END_TOPIC)))
     if len(run.setpoint.t_s) == 0:
         raise BagError(f'{path}: no setpoint on {SETPOINT_TOPIC}{cut}, so no step to analyse')
     if len(run.setpoint_changes().t_s) == 0:

@@ -50,6 +50,8 @@ def run(args: argparse.Namespace) -> int:
     if analysis.truncated:
         print(f'pneu analyse: warning: {args.bag} is truncated; analysed what was readable',
               file=sys.stderr)
+    if analysis.tail is not None and analysis.tail.status == 'incomplete':
+        print(f'pneu analyse: warning: {args.bag}: {analysis.tail.line}', file=sys.stderr)
     if recorded is not None:
         from pneu_twin.run_plot import plot_run   # matplotlib only when plotting
         try:

@@ -1,0 +1,179 @@
+"""Is the tail of a recording there?  The plant's end-of-run record against the states
+in the bag (ROS-free, pure: columns in, a :class:`TailCheck` out).
+
+States lost after the last one a recorder received leave no gap in its sequence
+numbers or stamps, so its loss counts cannot see them.  The plant says at its end what
+it published (``/pneu/plant/run_end``, :mod:`pneu_twin.plant_run_end`): per axis the
+number of states and the stamp of the last one.  Three answers, one per bag:
+
+- ``complete``: the last state the plant published is in the bag, on both axes;
+- ``incomplete``: it is not; ``missing_after_last`` states per axis (the published
+  stamps after the last recorded one at the plant's period, and never more than the
+  published states not in the bag; exact unless real-time overruns left some of those
+  stamps unpublished) are missing and the figures cover the run only up to
+  ``covered_until_s``;
+- ``not verifiable``: no end-of-run record (a run killed, an old bag, a plant that
+  does not publish one, like a real rig), or one that does not describe these states
+  (a recorded state later than its last one: another run's record).
+
+How the figures behave on an incomplete tail (:func:`cut_figures`): the last step ends
+at the last recorded state, not at the run's end, so what is judged against the end
+of the step is not known: settling time (and whether it settled), final value,
+steady-state error, peak and overshoot (a later peak may be missing) are refused,
+each with the reason; the rise time, a first crossing inside the data, stays.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from .step import StepFigures
+
+COMPLETE, INCOMPLETE, NOT_VERIFIABLE = 'complete', 'incomplete', 'not verifiable'
+ENDED = {1: 'duration reached', 2: 'stopped'}      # RunEnd.ENDED_* (pneu_interfaces)
+AXES = ('a', 'b')
+
+
+@dataclass(frozen=True)
+class TailCheck:
+    """What a bag says about the end of its run.
+
+    :param status: :data:`COMPLETE`, :data:`INCOMPLETE` or :data:`NOT_VERIFIABLE`.
+    :param line: the one line to show the user.
+    :param published: states the plant published per axis (None without a record).
+    :param recorded: states in the bag per axis (distinct stamps).
+    :param missing_after_last: per axis, published states after the last recorded one.
+    :param last_published_s: the plant's last state [s] (its stamp).
+    :param covered_until_s: the last recorded state [s] (what the figures cover).
+    :param ended: how the plant's run ended (``duration reached``, ``stopped``).
+    """
+
+    status: str
+    line: str
+    published: dict[str, int] | None = None
+    recorded: dict[str, int] | None = None
+    missing_after_last: dict[str, int] | None = None
+    last_published_s: float | None = None
+    covered_until_s: float | None = None
+    ended: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {'status': self.status, 'line': self.line, 'published': self.published,
+                'recorded': self.recorded, 'missing_after_last': self.missing_after_last,
+                'last_published_s': self.last_published_s,
+                'covered_until_s': self.covered_until_s, 'ended': self.ended}
+
+
+def check_tail(records: Mapping[str, np.ndarray], recorded: Mapping[str, tuple[int, float | None]],
+               origin_s: float = 0.0) -> TailCheck:
+    """Compare the plant's end-of-run record with the states of a bag.
+
+    :param records: the bag's RunEnd columns (:data:`pneu_twin.bag.cdr.COLUMNS`), one
+        entry per record, possibly none; the latest (by stamp) is used.
+    :param recorded: per axis (``'a'``, ``'b'``): (distinct states in the bag, the last
+        one's time [s] or None).
+    :param origin_s: subtracted from times shown (the start of a wall-clock bag).
+    """
+    counts = {axis: int(recorded[axis][0]) for axis in AXES}
+    stamps = np.asarray(records.get('stamp_ns', np.zeros(0)))
+    if len(stamps) == 0:
+        return TailCheck(NOT_VERIFIABLE, 'tail not verifiable: no end-of-run record (a run '
+                         'killed, an old bag, or a plant that does not publish one, like a '
+                         'real rig)', recorded=counts)
+    k = int(np.argmax(stamps))
+    period_s = float(records['period'][k])
+    ended = ENDED.get(int(records['ended'][k]), f'ended code {int(records["ended"][k])}')
+    published = {axis: int(records[f'states_{axis}'][k]) for axis in AXES}
+    last_pub = {axis: int(records[f'last_state_{axis}_ns'][k]) / 1e9 for axis in AXES}
+    base = dict(published=published, recorded=counts, ended=ended,
+                last_published_s=max(last_pub.values()))
+    missing: dict[str, int] = {}
+    for axis in AXES:
+        n, last = recorded[axis]
+        if published[axis] == 0:
+            missing[axis] = 0
+            continue
+        if last is None or not period_s > 0:
+            missing[axis] = published[axis]
+            continue
+        behind = int(round((last_pub[axis] - last) / period_s))
+        if behind < 0 or (behind > 0 and n >= published[axis]):
+            return TailCheck(NOT_VERIFIABLE, f'tail not verifiable: the end-of-run record '
+                             f'({published[axis]} states, the last at t = '
+                             f'{last_pub[axis] - origin_s:.3f} s) does not describe '
+                             f'{axis.upper()}\'s {n} states in the bag, the last at t = '
+                             f'{last - origin_s:.3f} s (a record of another run?)', **base)
+        # the stamps after the last recorded one, at the plant's period; never more than
+        # the states not in the bag (fewer when overruns left some unpublished)
+        missing[axis] = min(behind, published[axis] - n)
+    if not any(missing.values()):
+        n_pub = published['a'] if published['a'] == published['b'] else published
+        short = {axis: published[axis] - counts[axis] for axis in AXES
+                 if counts[axis] < published[axis]}
+        rest = (f'all {n_pub} in the bag' if not short else
+                'the last in the bag, ' + ', '.join(
+                    f'{axis.upper()} {m} before it missing' for axis, m in short.items())
+                + ' (see the losses)')
+        return TailCheck(COMPLETE, f'tail complete: the plant published {n_pub} states per '
+                         f'axis ({ended}), {rest}', missing_after_last=missing, **base)
+    covered = min(recorded[axis][1] or 0.0 for axis in AXES)
+    most = max(missing.values())
+    per_axis = '' if missing['a'] == missing['b'] else \
+        ' (' + ', '.join(f'{axis.upper()} {missing[axis]}' for axis in AXES) + ')'
+    return TailCheck(INCOMPLETE, f'tail incomplete: {most} states published after the last '
+                     f'recorded one are missing{per_axis} (the figures cover the run only up '
+                     f'to t = {covered - origin_s:.3f} s of {base["last_published_s"] - origin_s:.3f} s)',
+                     missing_after_last=missing, covered_until_s=covered, **base)
+
+
+def cut_figures(figures: StepFigures, tail: TailCheck, origin_s: float = 0.0) -> StepFigures:
+    """The figures of a step that ends where the recording stopped short of the run's
+    end: those judged against the end of the step refused (module docstring).
+
+    :param origin_s: subtracted from times shown (the start of a wall-clock bag).
+    """
+    why = (f'the recording misses the run\'s last states (after t = '
+           f'{(tail.covered_until_s or 0.0) - origin_s:.3f} s): the step\'s end is not in '
+           'the bag')
+    refused = [name for name, value in (('settling time', figures.settling_time_s),
+                                        ('final value', figures.final_m),
+                                        ('steady-state error', figures.steady_state_error_m),
+                                        ('peak and overshoot', figures.peak_m))
+               if value is not None]
+    return replace(figures, settling_time_s=None, settled=None, final_m=None,
+                   steady_state_error_m=None, peak_m=None, overshoot_pct=None,
+                   unknown=(*figures.unknown, *(f'{name}: {why}' for name in refused)))
+
+
+def recorded_ends(t_a_s: np.ndarray, t_b_s: np.ndarray) -> dict[str, tuple[int, float | None]]:
+    """(distinct states, the last one's time [s] or None) per axis, from sorted times."""
+    return {axis: (len(t), float(t[-1]) if len(t) else None)
+            for axis, t in (('a', t_a_s), ('b', t_b_s))}
+
+
+def with_tail(analysis: Any, records: Mapping[str, np.ndarray] | None,
+              recorded: Mapping[str, tuple[int, float | None]]) -> Any:
+    """``analysis`` (a :class:`~.run_analysis.RunAnalysis`) with its tail check; on an
+    incomplete tail its last step's figures cut (:func:`cut_figures`) and warned.
+
+    :param records: the bag's RunEnd columns; None: not a recording (unchanged).
+    """
+    if records is None:
+        return analysis
+    origin = analysis.origin_s if analysis.wall_clock else 0.0
+    tail = check_tail(records, recorded, origin)
+    steps = analysis.steps
+    if tail.status == INCOMPLETE and steps:
+        last = steps[-1]
+        steps = (*steps[:-1], replace(
+            last, total=cut_figures(last.total, tail, origin),
+            a=cut_figures(last.a, tail, origin), b=cut_figures(last.b, tail, origin),
+            warnings=(tail.line, *last.warnings,
+                      *(f'{label} {reason}' for label, figures in
+                        (('X', last.total), ('A', last.a), ('B', last.b))
+                        for reason in cut_figures(figures, tail, origin).unknown
+                        if reason not in figures.unknown))))
+    return replace(analysis, steps=steps, tail=tail)
