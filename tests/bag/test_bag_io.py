@@ -75,7 +75,7 @@ def ros_fields(message, prefix: str = '') -> dict[str, object]:
     out = {}
     names = getattr(message, '__slots__', None) or getattr(message, '__dataclass_fields__', None)
     for name in (names or vars(message)):
-        if name.startswith('_'):
+        if name.startswith('_') or name.isupper():    # private, or a constant (RunEnd's)
             continue
         value = getattr(message, name)
         if isinstance(value, (int, float, str)):

@@ -26,6 +26,7 @@ from pneu_control.contract import (RUN_END_TOPIC, STATE_A_TOPIC, STATE_B_TOPIC, 
                                    TOPICS_BY_NAME)
 from pneu_twin.bag import BagWriter, read_topics  # noqa: E402
 from pneu_twin.bag.cdr import decode_message  # noqa: E402
+from pneu_interfaces.msg import RunEnd  # noqa: E402
 from tests.helpers.processes import Pneu  # noqa: E402
 
 pytestmark = pytest.mark.ros
@@ -94,7 +95,7 @@ def test_the_plant_records_what_it_published(recorded):
     for last in (record.last_state_a, record.last_state_b):
         assert last.sec * 10**9 + last.nanosec == int(DURATION_S * 1e9)
     assert (record.header.stamp.sec, record.header.stamp.nanosec) == (1, 0)
-    assert record.ended == record.ENDED_DURATION and record.unpublished_states == 0
+    assert record.ended == RunEnd.ENDED_DURATION and record.unpublished_states == 0
     assert record.period == 1e-3 and record.header.frame_id.startswith('pneu_run:')
     # what it says is what the bag holds
     stamps = state_stamps(recorded)
@@ -172,7 +173,7 @@ def test_a_composed_graph_stopped_mid_run_records_stopped_and_a_complete_tail(tm
             run.proc.kill()
     assert status == 130, run.output()
     (record,) = run_end_messages(bag)
-    assert record.ended == record.ENDED_STOPPED
+    assert record.ended == RunEnd.ENDED_STOPPED
     stamps = state_stamps(bag)
     assert record.states_a == len(stamps[STATE_A_TOPIC]) > 100
     last = record.last_state_a

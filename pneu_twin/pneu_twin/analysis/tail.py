@@ -47,7 +47,8 @@ class TailCheck:
     :param recorded: states in the bag per axis (distinct stamps).
     :param missing_after_last: per axis, published states after the last recorded one.
     :param last_published_s: the plant's last state [s] (its stamp).
-    :param covered_until_s: the last recorded state [s] (what the figures cover).
+    :param covered_until_s: the earlier of the two axes' last recorded states [s] (what
+        the figures cover); None when an axis has none.
     :param ended: how the plant's run ended (``duration reached``, ``stopped``).
     """
 
@@ -88,8 +89,10 @@ def check_tail(records: Mapping[str, np.ndarray], recorded: Mapping[str, tuple[i
     ended = ENDED.get(int(records['ended'][k]), f'ended code {int(records["ended"][k])}')
     published = {axis: int(records[f'states_{axis}'][k]) for axis in AXES}
     last_pub = {axis: int(records[f'last_state_{axis}_ns'][k]) / 1e9 for axis in AXES}
+    ends = [recorded[axis][1] for axis in AXES]
     base = dict(published=published, recorded=counts, ended=ended,
-                last_published_s=max(last_pub.values()))
+                last_published_s=max(last_pub.values()),
+                covered_until_s=None if None in ends else min(ends))
     missing: dict[str, int] = {}
     for axis in AXES:
         n, last = recorded[axis]
@@ -119,14 +122,14 @@ def check_tail(records: Mapping[str, np.ndarray], recorded: Mapping[str, tuple[i
                 + ' (see the losses)')
         return TailCheck(COMPLETE, f'tail complete: the plant published {n_pub} states per '
                          f'axis ({ended}), {rest}', missing_after_last=missing, **base)
-    covered = min(recorded[axis][1] or 0.0 for axis in AXES)
+    covered = base['covered_until_s'] or 0.0
     most = max(missing.values())
     per_axis = '' if missing['a'] == missing['b'] else \
         ' (' + ', '.join(f'{axis.upper()} {missing[axis]}' for axis in AXES) + ')'
     return TailCheck(INCOMPLETE, f'tail incomplete: {most} states published after the last '
                      f'recorded one are missing{per_axis} (the figures cover the run only up '
                      f'to t = {covered - origin_s:.3f} s of {base["last_published_s"] - origin_s:.3f} s)',
-                     missing_after_last=missing, covered_until_s=covered, **base)
+                     missing_after_last=missing, **base)
 
 
 def cut_figures(figures: StepFigures, tail: TailCheck, origin_s: float = 0.0) -> StepFigures:
