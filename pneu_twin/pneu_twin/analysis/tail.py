@@ -85,6 +85,8 @@ def check_tail(records: Mapping[str, np.ndarray], recorded: Mapping[str, tuple[i
                          'killed, an old bag, or a plant that does not publish one, like a '
                          'real rig)', recorded=counts)
     k = int(np.argmax(stamps))
+    several = (f' [{len(stamps)} end-of-run records in the bag: the latest is used]'
+               if len(stamps) > 1 else '')
     period_s = float(records['period'][k])
     ended = ENDED.get(int(records['ended'][k]), f'ended code {int(records["ended"][k])}')
     published = {axis: int(records[f'states_{axis}'][k]) for axis in AXES}
@@ -108,7 +110,7 @@ def check_tail(records: Mapping[str, np.ndarray], recorded: Mapping[str, tuple[i
                              f'({published[axis]} states, the last at t = '
                              f'{last_pub[axis] - origin_s:.3f} s) does not describe '
                              f'{axis.upper()}\'s {n} states in the bag, the last at t = '
-                             f'{last - origin_s:.3f} s (a record of another run?)', **base)
+                             f'{last - origin_s:.3f} s (a record of another run?){several}', **base)
         # the stamps after the last recorded one, at the plant's period; never more than
         # the states not in the bag (fewer when overruns left some unpublished)
         missing[axis] = min(behind, published[axis] - n)
@@ -121,14 +123,16 @@ def check_tail(records: Mapping[str, np.ndarray], recorded: Mapping[str, tuple[i
                     f'{axis.upper()} {m} before it missing' for axis, m in short.items())
                 + ' (see the losses)')
         return TailCheck(COMPLETE, f'tail complete: the plant published {n_pub} states per '
-                         f'axis ({ended}), {rest}', missing_after_last=missing, **base)
+                         f'axis ({ended}), {rest}{several}', missing_after_last=missing,
+                         **base)
     covered = base['covered_until_s'] or 0.0
     most = max(missing.values())
     per_axis = '' if missing['a'] == missing['b'] else \
         ' (' + ', '.join(f'{axis.upper()} {missing[axis]}' for axis in AXES) + ')'
     return TailCheck(INCOMPLETE, f'tail incomplete: {most} states published after the last '
                      f'recorded one are missing{per_axis} (the figures cover the run only up '
-                     f'to t = {covered - origin_s:.3f} s of {base["last_published_s"] - origin_s:.3f} s)',
+                     f'to t = {covered - origin_s:.3f} s of '
+                     f'{base["last_published_s"] - origin_s:.3f} s){several}',
                      missing_after_last=missing, **base)
 
 
