@@ -43,7 +43,22 @@ def test_the_three_answers():
     tail = check_tail(record(), cut)
     assert (tail.status, tail.missing_after_last) == (INCOMPLETE, {'a': 250, 'b': 250})
     assert tail.covered_until_s == pytest.approx(2.749, abs=1e-12)
+    assert 'at most 250 states' in tail.line           # no loss counts: a bound
     assert check_tail({}, full).status == NOT_VERIFIABLE
+
+
+def test_the_recorders_loss_counts_make_the_count_exact():
+    # 40 states of A lost mid-run (counted) and its last 250 missing: 290 not in the bag
+    cut = {'a': (N - 290, (LAST_NS - 250e6) / 1e9), 'b': (N, LAST_NS / 1e9)}
+    assert check_tail(record(), cut).missing_after_last == {'a': 250, 'b': 0}
+    exact = check_tail(record(), cut, lost={'a': 40, 'b': 0})
+    assert exact.missing_after_last == {'a': 250, 'b': 0} and 'at most' not in exact.line
+    # overruns leave stamps unpublished: the stamps overcount, the counts do not
+    overrun = {'a': (N - 100, (LAST_NS - 250e6) / 1e9), 'b': (N, LAST_NS / 1e9)}
+    tail = check_tail(record(unpublished=150), overrun, lost={'a': 0, 'b': 0})
+    assert tail.missing_after_last == {'a': 100, 'b': 0} and 'at most' not in tail.line
+    assert check_tail(record(unpublished=150), overrun).line.startswith(
+        'tail incomplete: at most 100 states')
 
 
 def test_losses_before_the_last_state_leave_the_tail_complete_and_are_said():

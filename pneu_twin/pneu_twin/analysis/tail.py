@@ -7,11 +7,13 @@ it published (``/pneu/plant/run_end``, :mod:`pneu_twin.plant_run_end`): per axis
 number of states and the stamp of the last one.  Three answers, one per bag:
 
 - ``complete``: the last state the plant published is in the bag, on both axes;
-- ``incomplete``: it is not; ``missing_after_last`` states per axis (the published
-  stamps after the last recorded one at the plant's period, and never more than the
-  published states not in the bag; exact unless real-time overruns left some of those
-  stamps unpublished) are missing and the figures cover the run only up to
-  ``covered_until_s``;
+- ``incomplete``: it is not; ``missing_after_last`` states per axis are missing and
+  the figures cover the run only up to ``covered_until_s``.  The count is exact with
+  the recorder's loss counts (published - in the bag - counted lost: a counted loss is
+  a sequence gap, before the last received state); without them it is said as "at
+  most": the stamps after the last recorded one at the plant's period (real-time
+  overruns may have left some unpublished), and no more than the states not in the
+  bag;
 - ``not verifiable``: no end-of-run record (a run killed, an old bag, a plant that
   does not publish one, like a real rig), or one that does not describe these states
   (a recorded state later than its last one: another run's record).
@@ -29,6 +31,8 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+
+from pneu_control.contract import STATE_A_TOPIC, STATE_B_TOPIC
 
 from .step import StepFigures
 
@@ -69,7 +73,7 @@ class TailCheck:
 
 
 def check_tail(records: Mapping[str, np.ndarray], recorded: Mapping[str, tuple[int, float | None]],
-               origin_s: float = 0.0) -> TailCheck:
+               origin_s: float = 0.0, lost: Mapping[str, int | None] | None = None) -> TailCheck:
     """Compare the plant's end-of-run record with the states of a bag.
 
     :param records: the bag's RunEnd columns (:data:`pneu_twin.bag.cdr.COLUMNS`), one
@@ -77,6 +81,8 @@ def check_tail(records: Mapping[str, np.ndarray], recorded: Mapping[str, tuple[i
     :param recorded: per axis (``'a'``, ``'b'``): (distinct states in the bag, the last
         one's time [s] or None).
     :param origin_s: subtracted from times shown (the start of a wall-clock bag).
+    :param lost: per axis, the states the recorder counted lost (sequence gaps, all
+        before its last state), None where unknown: with it the tail count is exact.
     """
     counts = {axis: int(recorded[axis][0]) for axis in AXES}
     stamps = np.asarray(records.get('stamp_ns', np.zeros(0)))
@@ -96,6 +102,7 @@ def check_tail(records: Mapping[str, np.ndarray], recorded: Mapping[str, tuple[i
                 last_published_s=max(last_pub.values()),
                 covered_until_s=None if None in ends else min(ends))
     missing: dict[str, int] = {}
+    bound = False            # a count is an upper bound, not exact
     for axis in AXES:
         n, last = recorded[axis]
         if published[axis] == 0:
@@ -111,9 +118,15 @@ def check_tail(records: Mapping[str, np.ndarray], recorded: Mapping[str, tuple[i
                              f'{last_pub[axis] - origin_s:.3f} s) does not describe '
                              f'{axis.upper()}\'s {n} states in the bag, the last at t = '
                              f'{last - origin_s:.3f} s (a record of another run?){several}', **base)
-        # the stamps after the last recorded one, at the plant's period; never more than
-        # the states not in the bag (fewer when overruns left some unpublished)
-        missing[axis] = min(behind, published[axis] - n)
+        # exact: the published states neither in the bag nor counted lost (a sequence gap
+        # lies before the last received state); else a bound: the stamps after the last
+        # recorded one at the plant's period, and no more than the states not in the bag
+        exact = None if (lost or {}).get(axis) is None else published[axis] - n - lost[axis]
+        if exact is not None and 0 < exact <= behind:
+            missing[axis] = exact
+        else:
+            missing[axis] = min(behind, published[axis] - n)
+            bound = bound or behind > 0
     if not any(missing.values()):
         n_pub = published['a'] if published['a'] == published['b'] else published
         short = {axis: published[axis] - counts[axis] for axis in AXES
@@ -129,7 +142,8 @@ def check_tail(records: Mapping[str, np.ndarray], recorded: Mapping[str, tuple[i
     most = max(missing.values())
     per_axis = '' if missing['a'] == missing['b'] else \
         ' (' + ', '.join(f'{axis.upper()} {missing[axis]}' for axis in AXES) + ')'
-    return TailCheck(INCOMPLETE, f'tail incomplete: {most} states published after the last '
+    return TailCheck(INCOMPLETE, f'tail incomplete: {"at most " if bound else ""}{most} '
+                     'states published after the last '
                      f'recorded one are missing{per_axis} (the figures cover the run only up '
                      f'to t = {covered - origin_s:.3f} s of '
                      f'{base["last_published_s"] - origin_s:.3f} s){several}',
@@ -171,7 +185,10 @@ def with_tail(analysis: Any, records: Mapping[str, np.ndarray] | None,
     if records is None:
         return analysis
     origin = analysis.origin_s if analysis.wall_clock else 0.0
-    tail = check_tail(records, recorded, origin)
+    losses = analysis.losses or {}
+    lost = {axis: getattr(losses.get(topic), 'lost', None)
+            for axis, topic in (('a', STATE_A_TOPIC), ('b', STATE_B_TOPIC))}
+    tail = check_tail(records, recorded, origin, lost)
     steps = analysis.steps
     if tail.status == INCOMPLETE and steps:
         last = steps[-1]
