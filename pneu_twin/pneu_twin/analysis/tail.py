@@ -54,6 +54,7 @@ class TailCheck:
     :param covered_until_s: the earlier of the two axes' last recorded states [s] (what
         the figures cover); None when an axis has none.
     :param ended: how the plant's run ended (``duration reached``, ``stopped``).
+    :param missing_exact: ``missing_after_last`` is exact (False: an upper bound).
     """
 
     status: str
@@ -64,12 +65,14 @@ class TailCheck:
     last_published_s: float | None = None
     covered_until_s: float | None = None
     ended: str | None = None
+    missing_exact: bool = True
 
     def to_dict(self) -> dict[str, Any]:
         return {'status': self.status, 'line': self.line, 'published': self.published,
                 'recorded': self.recorded, 'missing_after_last': self.missing_after_last,
                 'last_published_s': self.last_published_s,
-                'covered_until_s': self.covered_until_s, 'ended': self.ended}
+                'covered_until_s': self.covered_until_s, 'ended': self.ended,
+                'missing_exact': self.missing_exact}
 
 
 def check_tail(records: Mapping[str, np.ndarray], recorded: Mapping[str, tuple[int, float | None]],
@@ -147,7 +150,7 @@ def check_tail(records: Mapping[str, np.ndarray], recorded: Mapping[str, tuple[i
                      f'recorded one are missing{per_axis} (the figures cover the run only up '
                      f'to t = {covered - origin_s:.3f} s of '
                      f'{base["last_published_s"] - origin_s:.3f} s){several}',
-                     missing_after_last=missing, **base)
+                     missing_after_last=missing, missing_exact=not bound, **base)
 
 
 def cut_figures(figures: StepFigures, tail: TailCheck, origin_s: float = 0.0) -> StepFigures:
