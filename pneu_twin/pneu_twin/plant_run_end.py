@@ -14,8 +14,10 @@ When: :meth:`RunEndRecord.publish` is called from the plant's ``wrap_up``, after
 spin, before the node is destroyed, in the processes graph and the composed one alike;
 both stop the recorder last, so it is still there to take the record.  A run that found
 a rival twin on the domain publishes none (its bag is void anyway, and the rival's
-recorder must not get it).  The publisher waits (bounded) until the record is
-acknowledged: a plant process exits right after, and its latched sample goes with it.
+recorder must not get it).  Publishing it ends the plant's stepping (its scheduler
+stopped, its ``done`` set), so no state follows it.  The publisher waits (bounded)
+until the record is acknowledged: a plant process exits right after, and its latched
+sample goes with it.
 """
 from __future__ import annotations
 
@@ -54,8 +56,11 @@ class RunEndRecord:
             self.states += 1
             self.last_state_ns, self._last_state_step = t_ns, step
 
-    def message(self, node: Any) -> RunEnd:
-        """The record of the run so far (see the module docstring)."""
+    def message(self, node: Any, by_duration: bool) -> RunEnd:
+        """The record of the run so far (see the module docstring).
+
+        :param by_duration: the run ended at its ``duration_s`` (else it was stopped).
+        """
         msg = RunEnd()
         # the plant time of the last step: the last state's, unless steps were
         # integrated after it without being published
@@ -68,7 +73,7 @@ class RunEndRecord:
             set_stamp(getattr(msg, f'last_state_{axis}'), self.last_state_ns or 0)
         msg.unpublished_states = int(getattr(node.scheduler, 'unpublished_states', 0))
         msg.period = float(node.period_s)
-        msg.ended = RunEnd.ENDED_DURATION if node.done.done() else RunEnd.ENDED_STOPPED
+        msg.ended = RunEnd.ENDED_DURATION if by_duration else RunEnd.ENDED_STOPPED
         return msg
 
     def publish(self, node: Any) -> None:
@@ -77,6 +82,12 @@ class RunEndRecord:
         if self.published or node.conflict:
             return
         self.published = True
-        self._publisher.publish(self.message(node))
-        timeout_s = ACK_TIMEOUT_DONE_S if node.done.done() else ACK_TIMEOUT_STOPPED_S
+        by_duration = node.done.done()
+        # The record is the plant's last word: no step after it.  (A composed graph's
+        # executor still dispatched a valve answer to the stopped plant during the
+        # recorder's drain, and the plant stepped once more: a state after the record.)
+        node.scheduler.stop()
+        node.finish()
+        self._publisher.publish(self.message(node, by_duration))
+        timeout_s = ACK_TIMEOUT_DONE_S if by_duration else ACK_TIMEOUT_STOPPED_S
         self._publisher.wait_for_all_acked(Duration(seconds=timeout_s))

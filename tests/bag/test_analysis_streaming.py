@@ -47,9 +47,13 @@ def test_bulk_decoder_equals_mcap_ros2_on_every_message_of_the_demo_bag():
                 values['clock_ns'] = _ns(ros.clock)
             if hasattr(ros, 'state_stamp'):
                 values['state_stamp_ns'] = _ns(ros.state_stamp)
-            for name in ('position', 'velocity', 'pressure_cap', 'pressure_rod', 'voltage'):
+            for name in ('position', 'velocity', 'pressure_cap', 'pressure_rod', 'voltage',
+                         'states_a', 'states_b', 'unpublished_states', 'period', 'ended'):
                 if hasattr(ros, name):
                     values[name] = getattr(ros, name)
+            for name in ('last_state_a', 'last_state_b'):      # RunEnd's
+                if hasattr(ros, name):
+                    values[f'{name}_ns'] = _ns(getattr(ros, name))
             for name, value in values.items():
                 columns.setdefault(name, []).append(value)
     assert set(expected) == set(contents.topics)
