@@ -129,7 +129,7 @@ def test_a_bag_missing_its_last_states_says_incomplete_and_refuses_the_end_figur
     assert tail['covered_until_s'] == pytest.approx(last_kept_ns / 1e9, abs=1e-12)
     assert f'{CUT_STATES} states published after the last recorded one are missing' in \
         tail['line'] and 'up to t = 0.850 s of 1.000 s' in tail['line']
-    assert f'tail incomplete' in done.stderr        # said on stderr too
+    assert 'tail incomplete' in done.stderr         # said on stderr too
     # the losses the recorder counted see nothing: only the tail check does
     assert all(v['lost'] == 0 for k, v in result['losses'].items() if k in STATE_TOPICS)
     (step,) = result['steps']
