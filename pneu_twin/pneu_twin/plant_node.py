@@ -21,10 +21,9 @@ the plant checks every 0.5 s that it is the only publisher of the states (and of
 It publishes nothing until discovery has had 1 s to find a rival.  On a rival it
 logs one line naming the ``ROS_DOMAIN_ID`` and the other node and exits 3.
 
-In both modes a NaN or out-of-range (outside 0-10 V) command is refused with a log
-and that valve's last valid command holds (5 V before any).  With ``duration_s`` > 0
-the plant stops after that much plant time (lock-step: after publishing the state
-at t = duration) and the process exits 0.
+A NaN or out-of-range (outside 0-10 V) command is refused with a log and that
+valve's last valid command holds (5 V before any).  With ``duration_s`` > 0 the plant
+stops after that much plant time (lock-step: after the state at t = duration), exit 0.
 """
 from __future__ import annotations
 
@@ -56,6 +55,7 @@ from pneu_twin.model.params import ParameterError, load_params
 from pneu_twin.model.plant import CommandError, Plant, check_voltage
 from pneu_twin.plant_lockstep import LockstepScheduler
 from pneu_twin.plant_realtime import RealtimeScheduler
+from pneu_twin.plant_run_end import RunEndRecord
 
 MODES = ('lockstep', 'realtime')
 # the twin's default (pneu_control.contract, where the measurements behind it are noted)
@@ -122,8 +122,7 @@ class PlantNode(Node):
         # the identity of this run, in header.frame_id of every state; controllers echo
         # it, so a command answering another plant is recognised (graph_guard)
         self.run_id = new_run_id()
-        # states go out and commands come in as CDR bytes (pneu_control.wire: no message
-        # objects on the hot path)
+        # states out, commands in as CDR bytes (pneu_control.wire: no message objects)
         self._frame = frame_bytes(self.run_id)
         self._clock_msg = ClockMsg()
         # /clock every CLOCK_PERIOD_S of sim time (pneu_control.contract), at least every step
@@ -158,6 +157,7 @@ class PlantNode(Node):
             if self.mode == 'lockstep':
                 topics.append(CLOCK_TOPIC)
             self.guard = GraphGuard(self, 'plant', topics, on_conflict=self._on_conflict)
+        self.run_end = RunEndRecord(self)     # /pneu/plant/run_end at the end (plant_run_end)
         self.scheduler = (LockstepScheduler(self, int(values['wait_for_subscribers']))
                           if self.mode == 'lockstep' else RealtimeScheduler(self))
         self.get_logger().info(
@@ -193,6 +193,7 @@ class PlantNode(Node):
             self._state_pubs[axis].publish(pack_state(
                 t_ns, self._frame, value.position_m, value.velocity_m_s, value.pressure_cap_pa,
                 value.pressure_rod_pa))
+        self.run_end.note(t_ns, self.plant.steps)
         return t_ns
 
     def valid_voltage(self, axis: str, msg: Command) -> float | None:
@@ -261,16 +262,15 @@ class PlantNode(Node):
         self.wrap_up(stopped=stop.done())
 
     def wrap_up(self, stopped: bool) -> None:
-        """After the spin, unless a rival ended it: wait (bounded) for the last states
-        to be acknowledged, after a stop signal too.  A plant that left at once would
-        take with it what a lagging recorder had not yet received (its reliable
-        writers are gone): the bag would end early with no gap to count."""
+        """After the spin, unless a rival ended it: wait (bounded) for the last states to
+        be acknowledged, after a stop signal too (leaving at once takes with it what a
+        lagging recorder has not received: a bag ending early, no gap to count)."""
         if self.conflict is None and (self.done.done() or stopped):
-            self.flush()
+            self.flush(1.5 if stopped else 2.0)
+        self.run_end.publish(self)     # after the flush: the record follows the last states
 
     def flush(self, timeout_s: float = 2.0) -> None:
-        """Wait until the subscribers acknowledged the last states, ``timeout_s`` [s] at
-        most in all (within the stop watchdog's deadline, whatever the reader count)."""
+        """Wait until the state readers acknowledged, ``timeout_s`` [s] at most in all."""
         deadline = time.monotonic() + timeout_s
         for pub in self._state_pubs.values():
             pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
