@@ -27,10 +27,11 @@ from rclpy.node import Node
 
 from pneu_control.contract import GAIN_V_PER_M, axis_setpoint_topic, state_topic, valve_topic
 from pneu_control.graph_guard import RunTracker, attach_guard
-from pneu_control.logic import GAIN_RANGE, VALVE_CENTRE_V, PController
+from pneu_control.logic import GAIN_RANGE, VALVE_CENTRE_V, PController, p_law_voltage
 from pneu_control.node_parameters import declare
 from pneu_control.parameters import ParamSpec
 from pneu_control.qos import SETPOINT_QOS, STATE_QOS, VALVE_QOS, overridable
+from pneu_control.raw_publish import raw_publish
 from pneu_control.runtime import run_node
 from pneu_control.wire import WireError, frame_bytes, pack_command, unpack_state
 from pneu_interfaces.msg import CylinderState, Setpoint, ValveCommand
@@ -64,6 +65,7 @@ class ControllerNode(Node):
         # let the controller meet a real rig whose transducers publish best effort
         self._valve_pub = self.create_publisher(ValveCommand, valve_topic(self.axis), VALVE_QOS,
                                                 qos_overriding_options=overridable())
+        self._publish = raw_publish(self._valve_pub)
         self.create_subscription(Setpoint, axis_setpoint_topic(self.axis), self._on_setpoint,
                                  SETPOINT_QOS)
         # states in and commands out as CDR bytes (pneu_control.wire: no message objects
@@ -85,7 +87,7 @@ class ControllerNode(Node):
             self.get_logger().info(f'gain_v_per_m = {value} V/m')
 
     def _on_setpoint(self, msg: Setpoint) -> None:
-        self._setpoint_m = msg.position
+        self._setpoint_m = float(msg.position)
         self.get_logger().info(f'setpoint {self.axis} = {msg.position:.6g} m')
 
     def _other_run(self, run_id: str) -> bool:
@@ -105,12 +107,18 @@ class ControllerNode(Node):
         return False
 
     def _on_state(self, data: bytes) -> None:
+        """Answer one state (the lock-step hot path: once per step, so no work here that
+        can be done once; the run check's usual case, the run already answered, is one
+        comparison before :meth:`_other_run`)."""
         try:
             msg = unpack_state(data)
         except WireError as error:
             self.get_logger().error(f'ignored state: {error}', throttle_duration_sec=1.0)
             return
-        if self._other_run(msg.frame_id):
+        run_id = msg.frame_id
+        guard = self.guard
+        if guard is not None and (guard.conflict is not None or run_id != self._runs.current) \
+                and self._other_run(run_id):
             return
         if self._setpoint_m is None:
             if self._wait:
@@ -120,13 +128,13 @@ class ControllerNode(Node):
                 return
             voltage = VALVE_CENTRE_V
         else:
-            voltage = float(self._controller.voltage(self._setpoint_m, msg.position))
-        if self._frame[0] != msg.frame_id:
-            self._frame = (msg.frame_id, frame_bytes(msg.frame_id))
+            # PController.voltage's law, called as it calls it (same float arguments)
+            voltage = p_law_voltage(self._controller.gain_v_per_m, self._setpoint_m,
+                                    msg.position)
+        if self._frame[0] != run_id:
+            self._frame = (run_id, frame_bytes(run_id))
         # header.stamp and state_stamp: the state's; frame id: the run answered
-        self._valve_pub.publish(pack_command(msg.stamp_ns, self._frame[1], voltage,
-                                             msg.stamp_ns))
-
+        self._publish(pack_command(msg.stamp_ns, self._frame[1], voltage, msg.stamp_ns))
 
 def main(args=None) -> int:
     return run_node('controller', ControllerNode, args)

@@ -7,6 +7,11 @@ a Python-to-C conversion on the way out; the plant and the controllers instead t
 them raw (``raw=True`` subscriptions: the CDR bytes) and publish bytes, packed with
 precompiled :mod:`struct` layouts.  The values are the same float64 bits either way
 (tests/graph/test_wire.py compares the bytes with rclpy's own serializer).
+Each message is packed and, in the usual little-endian case, unpacked by one
+:class:`struct.Struct` call: the layout depends only on the frame id's length, so
+one Struct per length is compiled once (:func:`_layout`) and the run id's text is
+decoded once (:func:`_frame_text`); 1-4 us per message less than field group by
+field group (benchmarks/bench_graph.py, issue 12).
 
 The layout (XCDR1 plain CDR, as rmw_fastrtps writes it): a 4-byte encapsulation
 header (second byte: 1 = little endian), then the fields aligned to their size
@@ -24,8 +29,15 @@ _HEAD = {'<': struct.Struct('<iII'), '>': struct.Struct('>iII')}   # sec, nanose
 _STATE = {'<': struct.Struct('<dddd'), '>': struct.Struct('>dddd')}
 _VALVE = {'<': struct.Struct('<diI'), '>': struct.Struct('>diI')}  # voltage, state_stamp
 _HEAD_LE = _HEAD['<']
-_STATE_LE = _STATE['<']
-_VALVE_LE = _VALVE['<']
+_U32_LE = struct.Struct('<I')
+_STATE_BODY = '4d'        # position, velocity, pressure_cap, pressure_rod
+_VALVE_BODY = 'diI'       # voltage, state_stamp (sec, nanosec)
+# frame ids of up to this many bytes get a compiled layout (the run id has 22 with its
+# NUL); longer ones take the field-group path
+_MAX_COMPILED_FRAME = 256
+_MAX_TEXTS = 64           # decoded frame ids kept (a few runs' ids; the cache is cleared beyond)
+_LAYOUTS: dict[tuple[int, str], struct.Struct] = {}
+_TEXTS: dict[bytes, str] = {}
 
 
 class WireError(ValueError):
@@ -54,11 +66,28 @@ class Command(NamedTuple):
     state_stamp_ns: int
 
 
-def _header_bytes(stamp_ns: int, frame_id: bytes) -> bytes:
-    """Encapsulation + Header, padded so that a float64 follows (``frame_id`` with NUL)."""
-    sec, nanosec = divmod(stamp_ns, _NS)
-    end = 12 + len(frame_id)                  # counted from after the encapsulation
-    return _LE + _HEAD_LE.pack(sec, nanosec, len(frame_id)) + frame_id + bytes(-end % 8)
+def _layout(frame_len: int, body: str) -> struct.Struct:
+    """The whole little-endian message as one Struct: encapsulation, stamp (sec, nanosec),
+    frame id length and bytes (``frame_len`` with the NUL), zero padding up to the next
+    float64 (counted from after the encapsulation), then ``body``."""
+    key = (frame_len, body)
+    layout = _LAYOUTS.get(key)
+    if layout is None:
+        layout = struct.Struct(f'<4siII{frame_len}s{-(12 + frame_len) % 8}x{body}')
+        if frame_len <= _MAX_COMPILED_FRAME:
+            _LAYOUTS[key] = layout
+    return layout
+
+
+def _frame_text(raw: bytes) -> str:
+    """A frame id's text from its CDR bytes (with the NUL), decoded once per id."""
+    text = _TEXTS.get(raw)
+    if text is None:
+        text = raw[:-1].decode(errors='replace')
+        if len(_TEXTS) >= _MAX_TEXTS:
+            _TEXTS.clear()
+        _TEXTS[raw] = text
+    return text
 
 
 def frame_bytes(frame_id: str) -> bytes:
@@ -72,14 +101,31 @@ def pack_state(stamp_ns: int, frame: bytes, position: float, velocity: float,
 
     :param frame: the frame id from :func:`frame_bytes`.
     """
-    return _header_bytes(stamp_ns, frame) + _STATE_LE.pack(position, velocity, pressure_cap,
-                                                           pressure_rod)
+    sec, nanosec = divmod(stamp_ns, _NS)
+    n = len(frame)
+    return _layout(n, _STATE_BODY).pack(_LE, sec, nanosec, n, frame, position, velocity,
+                                        pressure_cap, pressure_rod)
 
 
 def pack_command(stamp_ns: int, frame: bytes, voltage: float, state_stamp_ns: int) -> bytes:
     """A ``ValveCommand`` as CDR bytes (``frame`` from :func:`frame_bytes`)."""
-    sec, nanosec = divmod(state_stamp_ns, _NS)
-    return _header_bytes(stamp_ns, frame) + _VALVE_LE.pack(voltage, sec, nanosec)
+    sec, nanosec = divmod(stamp_ns, _NS)
+    answered = (sec, nanosec) if state_stamp_ns == stamp_ns else divmod(state_stamp_ns, _NS)
+    n = len(frame)
+    return _layout(n, _VALVE_BODY).pack(_LE, sec, nanosec, n, frame, voltage, *answered)
+
+
+def _compiled(data: bytes, body: str) -> tuple | None:
+    """Every field of a little-endian message through its compiled layout, or None when
+    the bytes need the general path (big endian, odd frame length, too short: it
+    then says what is wrong)."""
+    if len(data) < 16 or data[0] != 0 or data[1] != 1:
+        return None
+    n = _U32_LE.unpack_from(data, 12)[0]
+    if not 0 < n <= _MAX_COMPILED_FRAME:
+        return None
+    layout = _layout(n, body)
+    return layout.unpack_from(data) if len(data) >= layout.size else None
 
 
 def _unpack_header(data: bytes) -> tuple[str, int, str, int]:
@@ -100,6 +146,10 @@ def unpack_state(data: bytes) -> State:
 
     :raises WireError: bytes too short or not CDR.
     """
+    fields = _compiled(data, _STATE_BODY)
+    if fields is not None:
+        _, sec, nanosec, _, raw, position, velocity, cap, rod = fields
+        return State(sec * _NS + nanosec, _frame_text(raw), position, velocity, cap, rod)
     order, stamp, frame_id, at = _unpack_header(data)
     try:
         return State(stamp, frame_id, *_STATE[order].unpack_from(data, at))
@@ -112,6 +162,11 @@ def unpack_command(data: bytes) -> Command:
 
     :raises WireError: bytes too short or not CDR.
     """
+    fields = _compiled(data, _VALVE_BODY)
+    if fields is not None:
+        _, sec, nanosec, _, raw, voltage, answered_sec, answered_nanosec = fields
+        return Command(sec * _NS + nanosec, _frame_text(raw), voltage,
+                       answered_sec * _NS + answered_nanosec)
     order, stamp, frame_id, at = _unpack_header(data)
     try:
         voltage, sec, nanosec = _VALVE[order].unpack_from(data, at)

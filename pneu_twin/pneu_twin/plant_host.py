@@ -17,6 +17,7 @@ class PlantHost(Protocol):
     :ivar period_s: control period [s]; ``period_ns`` the same in integer ns.
     :ivar final_step: the step after which the run ends, or None (until stopped).
     :ivar held: the latest valid command per axis [V] (5 V before any).
+    :ivar finished: the run has ended (``done`` completed), as a plain flag.
     :ivar command_timeout_s: real time: age of a command beyond which its valve is
         centred [s] (a parameter change may update it).
     """
@@ -30,6 +31,7 @@ class PlantHost(Protocol):
     refused_commands: int
     conflict: str | None
     done: Any
+    finished: bool
     steady_clock: Any
 
     def publish_state(self) -> int: ...

@@ -94,12 +94,15 @@ class LockstepScheduler:
             self._last_report = now
 
     def on_valve(self, axis: str, msg: Command) -> None:
-        """A command of ``axis``: the answer to the current state, or ignored."""
+        """A command of ``axis``: the answer to the current state, or ignored.
+
+        Twice per step: plain flags and one dict of answers reset in place."""
         node = self._node
-        if node.done.done():
+        if node.finished:
             return      # answers to the final state are not awaited
         t_ns = msg.state_stamp_ns
-        if t_ns != self._current_ns or self._answers[axis] is not None:
+        answers = self._answers
+        if t_ns != self._current_ns or answers[axis] is not None:
             if t_ns == self._accepted_ns[axis] or (t_ns == self._current_ns):
                 node.get_logger().debug(f'repeated answer of valve {axis} to {t_ns} ns')
                 return
@@ -111,15 +114,15 @@ class LockstepScheduler:
                 throttle_duration_sec=1.0)
             return
         voltage = node.valid_voltage(axis, msg)
-        self._answers[axis] = node.held[axis] if voltage is None else voltage
+        answers[axis] = node.held[axis] if voltage is None else voltage
         self._accepted_ns[axis] = t_ns
-        if self._answers['a'] is None or self._answers['b'] is None:
+        voltage_a, voltage_b = answers['a'], answers['b']
+        if voltage_a is None or voltage_b is None:
             return
-        voltages = self._answers['a'], self._answers['b']
-        self._answers = {a: None for a in AXES}
+        answers['a'] = answers['b'] = None
         if self._t_first_step is None:
             self._t_first_step = time.monotonic()
-        node.plant.step(*voltages)
+        node.plant.step(voltage_a, voltage_b)
         self._current_ns = node.publish_state()
         self._last_progress = time.monotonic()
         if node.final_step is not None and node.plant.steps >= node.final_step:

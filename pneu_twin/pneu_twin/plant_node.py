@@ -28,8 +28,8 @@ at t = duration) and the process exits 0.
 """
 from __future__ import annotations
 
-import dataclasses
 import sys
+from functools import partial
 from typing import Any
 
 from rclpy.clock import Clock, ClockType
@@ -38,61 +38,25 @@ from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from pneu_control.contract import (AXES, CLOCK_PERIOD_S, CLOCK_TOPIC, COMMAND_TIMEOUT_S,
-                                   CONTROL_PERIOD_S,
+from pneu_control.contract import (AXES, CLOCK_PERIOD_S, CLOCK_TOPIC,
                                    STATE_QOS as STATE_QOS_SPEC, VALVE_QOS as VALVE_QOS_SPEC,
                                    state_topic, valve_topic)
-from pneu_control.graph_guard import CHECK_GRAPH, GraphGuard, is_run_id, new_run_id
-from pneu_control.logic import STROKE_RANGE, VALVE_CENTRE_V
+from pneu_control.graph_guard import GraphGuard, is_run_id, new_run_id
+from pneu_control.logic import VALVE_CENTRE_V
 from pneu_control.node_parameters import declare
-from pneu_control.parameters import ParamSpec, Range
 from pneu_control.qos import CLOCK_QOS, VALVE_QOS, overridable, profile
+from pneu_control.raw_publish import raw_publish
 from pneu_control.runtime import StartupError, run_node
 from pneu_control.stamps import set_stamp
 from pneu_control.wire import Command, WireError, frame_bytes, pack_state, unpack_command
 from pneu_interfaces.msg import CylinderState, ValveCommand
-from pneu_twin.model.params import ParameterError, load_params
+from pneu_twin.model.layout import P1, P2, STATE_AXIS, V, X
 from pneu_twin.model.plant import CommandError, Plant, check_voltage
 from pneu_twin.plant_lockstep import LockstepScheduler
+# the parameter table (re-exported: tests and benchmarks import the timeout from here)
+from pneu_twin.plant_parameters import (DEFAULT_COMMAND_TIMEOUT_S, MODES, PARAMETERS,  # noqa: F401
+                                        REALTIME_VALVE_DEPTH, plant_params)
 from pneu_twin.plant_realtime import RealtimeScheduler
-
-MODES = ('lockstep', 'realtime')
-# the twin's default (pneu_control.contract, where the measurements behind it are noted)
-DEFAULT_COMMAND_TIMEOUT_S = COMMAND_TIMEOUT_S
-REALTIME_VALVE_DEPTH = 1     # keep-last depth of the plant's valve readers in real time
-POSITION_RANGE = Range(0.0, STROKE_RANGE.high)    # an initial position [m], before the preset's stroke
-
-PARAMETERS = (
-    ParamSpec('preset', str, 'paper', "plant parameter set: a preset name (e.g. 'paper') or a "
-              'YAML file path'),
-    ParamSpec('mode', str, 'realtime', "'lockstep': sim time, the plant owns /clock and "
-              "advances when both valves answered; 'realtime': wall-clock loop, zero-order hold",
-              choices=MODES),
-    ParamSpec('period_s', float, CONTROL_PERIOD_S, 'control period [s]: one plant step',
-              range=Range(0.0, 1.0, low_open=True)),
-    *(ParamSpec(f'initial_position_{axis}_m', float, None,
-                f"initial piston position of cylinder {axis.upper()} [m] (unset: the "
-                "preset's), in [0, stroke]", range=POSITION_RANGE) for axis in AXES),
-    ParamSpec('command_timeout_s', float, DEFAULT_COMMAND_TIMEOUT_S,
-              'realtime: a valve command older than this [s] drives that valve to 5 V '
-              '(centred). Default 1 s: about 3x the longest gap between two commands of '
-              'healthy controllers measured with two busy CPU loops beside the graph on 2 '
-              'shared cores (348 ms; up to 285 ms without the loops)',
-              range=Range(0.0, 3600.0, low_open=True), read_only=False),
-    dataclasses.replace(CHECK_GRAPH, description=(
-        'stop (exit status 3) when another node publishes the states, /clock or the valve '
-        'commands on this ROS domain: a second twin; false only for tests that inject '
-        'commands')),
-    ParamSpec('duration_s', float, 0.0, 'stop after this much plant time [s] and exit 0; '
-              '0 = run until stopped', range=Range(0.0, 1e6)),
-    ParamSpec('state_history_depth', int, STATE_QOS_SPEC.depth, 'keep-last depth of the state '
-              'publishers: how many periods a reader outside the handshake (recorder, test) '
-              'may lag without losing states', range=Range(1, 1_000_000)),
-    ParamSpec('wait_for_subscribers', int, 1, 'lockstep: matched subscriptions each state '
-              'topic needs before step 0 (1 = the controller; 2 = the controller and a '
-              'recorder)', range=Range(1, 100)),
-)
-
 
 class PlantNode(Node):
     """See the module docstring."""
@@ -111,12 +75,13 @@ class PlantNode(Node):
         self.command_timeout_s = float(values['command_timeout_s'])
         duration_s = float(values['duration_s'])
         self.final_step = int(round(duration_s / self.period_s)) if duration_s > 0 else None
-        self.params = _plant_params(values)
+        self.params = plant_params(values)
         self.plant = Plant(self.params, self.period_s)
         # load the compiled kernel now (a scratch plant), not in the first period
         Plant(self.params, self.period_s).step(VALVE_CENTRE_V, VALVE_CENTRE_V)
 
         self.done = Future()
+        self.finished = False     # done, as a plain flag for the per-command test
         self.conflict: str | None = None
         # the identity of this run, in header.frame_id of every state; controllers echo
         # it, so a command answering another plant is recognised (graph_guard)
@@ -133,6 +98,7 @@ class PlantNode(Node):
         self._state_pubs = {axis: self.create_publisher(CylinderState, state_topic(axis), state_qos,
                                                         qos_overriding_options=overridable())
                             for axis in AXES}
+        self._publish_a, self._publish_b = (raw_publish(self._state_pubs[a]) for a in AXES)
         self._clock_pub = (self.create_publisher(ClockMsg, CLOCK_TOPIC, CLOCK_QOS)
                            if self.mode == 'lockstep' else None)
         # real time holds only the newest command of each valve, so its reader keeps the
@@ -144,7 +110,7 @@ class PlantNode(Node):
                      else profile(VALVE_QOS_SPEC, depth=REALTIME_VALVE_DEPTH))
         self._valve_subs = {
             axis: self.create_subscription(ValveCommand, valve_topic(axis),
-                                           lambda data, a=axis: self._on_valve(a, data), valve_qos,
+                                           partial(self._on_valve, axis), valve_qos,
                                            qos_overriding_options=overridable(), raw=True)
             for axis in AXES}
         # latest valid command per axis (5 V before any)
@@ -181,23 +147,27 @@ class PlantNode(Node):
         self._stamp_origin_ns = self.get_clock().now().nanoseconds
 
     def publish_state(self) -> int:
-        """Publish the plant's current reading; returns its stamp [ns]."""
-        t_ns = self._stamp_origin_ns + self.plant.steps * self.period_ns
-        reading = self.plant.reading()
-        if self._clock_pub is not None and (self.plant.steps % self._clock_every == 0
-                                            or self.plant.steps == self.final_step):
+        """Publish the plant's current reading; returns its stamp [ns].  The state vector
+        in one ``tolist``: the values of :meth:`Plant.reading`, without its objects."""
+        steps = self.plant.steps
+        t_ns = self._stamp_origin_ns + steps * self.period_ns
+        s = self.plant.state_vector.tolist()
+        if self._clock_pub is not None and (steps % self._clock_every == 0
+                                            or steps == self.final_step):
             set_stamp(self._clock_msg.clock, t_ns)
             self._clock_pub.publish(self._clock_msg)
-        for axis, value in zip(AXES, (reading.a, reading.b)):
-            self._state_pubs[axis].publish(pack_state(
-                t_ns, self._frame, value.position_m, value.velocity_m_s, value.pressure_cap_pa,
-                value.pressure_rod_pa))
+        b = STATE_AXIS
+        self._publish_a(pack_state(t_ns, self._frame, s[X], s[V], s[P1], s[P2]))
+        self._publish_b(pack_state(t_ns, self._frame, s[b + X], s[b + V], s[b + P1], s[b + P2]))
         return t_ns
 
     def valid_voltage(self, axis: str, msg: Command) -> float | None:
-        """The command's voltage (now held), or None if it is refused (logged)."""
+        """The command's voltage (now held), or None if it is refused (logged).  The usual
+        case is one comparison (false for NaN and outside 0-10 V, which take
+        :func:`check_voltage` for the refusal; the model checks again)."""
         try:
-            voltage = check_voltage(f'{valve_topic(axis)} voltage', msg.voltage)
+            voltage = msg.voltage if 0.0 <= msg.voltage <= 10.0 else \
+                check_voltage(f'{valve_topic(axis)} voltage', msg.voltage)
         except CommandError as error:
             self.refused_commands += 1
             self.get_logger().error(f'refused command: {error}; valve {axis} holds '
@@ -207,6 +177,7 @@ class PlantNode(Node):
         return voltage
 
     def finish(self) -> None:
+        self.finished = True
         if not self.done.done():
             self.done.set_result(True)
 
@@ -235,7 +206,7 @@ class PlantNode(Node):
         return True
 
     def _on_valve(self, axis: str, data: bytes) -> None:
-        if self.done.done() or self.conflict:
+        if self.finished or self.conflict:
             return
         try:
             msg = unpack_command(data)
@@ -244,7 +215,8 @@ class PlantNode(Node):
             self.get_logger().error(f'refused command on {valve_topic(axis)}: {error}',
                                     throttle_duration_sec=1.0)
             return
-        if not self._foreign(axis, msg):
+        # the usual case, our own run, is one comparison before _foreign's tests
+        if msg.frame_id == self.run_id or not self._foreign(axis, msg):
             self.scheduler.on_valve(axis, msg)
 
     # --- the end of a run -----------------------------------------------------------
@@ -269,22 +241,6 @@ class PlantNode(Node):
         """Wait (bounded) until the subscribers acknowledged the last states."""
         for pub in self._state_pubs.values():
             pub.wait_for_all_acked(Duration(seconds=timeout_s))
-
-
-def _plant_params(values: dict[str, Any]):
-    """The preset with the initial positions given as parameters (unset: the preset's)."""
-    try:
-        params = load_params(values['preset'])
-    except ParameterError as error:
-        raise StartupError(f'parameter preset: {error}') from None
-    overrides = {f'position_{axis}_m': float(values[f'initial_position_{axis}_m'])
-                 for axis in AXES if values[f'initial_position_{axis}_m'] is not None}
-    if not overrides:
-        return params
-    try:
-        return dataclasses.replace(params, initial=dataclasses.replace(params.initial, **overrides))
-    except ParameterError as error:
-        raise StartupError(f'parameter initial_position_*: {error}') from None
 
 
 def main(args=None) -> int:
