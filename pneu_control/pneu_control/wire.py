@@ -30,6 +30,7 @@ _STATE = {'<': struct.Struct('<dddd'), '>': struct.Struct('>dddd')}
 _VALVE = {'<': struct.Struct('<diI'), '>': struct.Struct('>diI')}  # voltage, state_stamp
 _HEAD_LE = _HEAD['<']
 _U32_LE = struct.Struct('<I')
+_CLOCK_LE = struct.Struct('<iI')
 _STATE_BODY = '4d'        # position, velocity, pressure_cap, pressure_rod
 _VALVE_BODY = 'diI'       # voltage, state_stamp (sec, nanosec)
 # frame ids of up to this many bytes get a compiled layout (the run id has 22 with its
@@ -113,6 +114,11 @@ def pack_command(stamp_ns: int, frame: bytes, voltage: float, state_stamp_ns: in
     answered = (sec, nanosec) if state_stamp_ns == stamp_ns else divmod(state_stamp_ns, _NS)
     n = len(frame)
     return _layout(n, _VALVE_BODY).pack(_LE, sec, nanosec, n, frame, voltage, *answered)
+
+
+def pack_clock(t_ns: int) -> bytes:
+    """A ``rosgraph_msgs/Clock`` (one ``Time``) as CDR bytes [ns]."""
+    return _LE + _CLOCK_LE.pack(*divmod(t_ns, _NS))
 
 
 def _compiled(data: bytes, body: str) -> tuple | None:

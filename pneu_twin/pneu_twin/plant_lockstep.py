@@ -122,7 +122,7 @@ class LockstepScheduler:
         answers['a'] = answers['b'] = None
         if self._t_first_step is None:
             self._t_first_step = time.monotonic()
-        node.plant.step(voltage_a, voltage_b)
+        node.plant.advance_period(voltage_a, voltage_b)
         self._current_ns = node.publish_state()
         self._last_progress = time.monotonic()
         if node.final_step is not None and node.plant.steps >= node.final_step:

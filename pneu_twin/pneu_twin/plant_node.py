@@ -47,8 +47,8 @@ from pneu_control.node_parameters import declare
 from pneu_control.qos import CLOCK_QOS, VALVE_QOS, overridable, profile
 from pneu_control.raw_publish import raw_publish
 from pneu_control.runtime import StartupError, run_node
-from pneu_control.stamps import set_stamp
-from pneu_control.wire import Command, WireError, frame_bytes, pack_state, unpack_command
+from pneu_control.wire import (Command, WireError, frame_bytes, pack_clock, pack_state,
+                               unpack_command)
 from pneu_interfaces.msg import CylinderState, ValveCommand
 from pneu_twin.model.layout import P1, P2, STATE_AXIS, V, X
 from pneu_twin.model.plant import CommandError, Plant, check_voltage
@@ -89,7 +89,6 @@ class PlantNode(Node):
         # states go out and commands come in as CDR bytes (pneu_control.wire: no message
         # objects on the hot path)
         self._frame = frame_bytes(self.run_id)
-        self._clock_msg = ClockMsg()
         # /clock every CLOCK_PERIOD_S of sim time (pneu_control.contract), at least every step
         self._clock_every = max(1, int(round(CLOCK_PERIOD_S / self.period_s)))
         state_qos = profile(STATE_QOS_SPEC, depth=int(values['state_history_depth']))
@@ -101,6 +100,7 @@ class PlantNode(Node):
         self._publish_a, self._publish_b = (raw_publish(self._state_pubs[a]) for a in AXES)
         self._clock_pub = (self.create_publisher(ClockMsg, CLOCK_TOPIC, CLOCK_QOS)
                            if self.mode == 'lockstep' else None)
+        self._publish_clock = None if self._clock_pub is None else raw_publish(self._clock_pub)
         # real time holds only the newest command of each valve, so its reader keeps the
         # last REALTIME_VALVE_DEPTH: a plant behind its commands on a loaded machine skips
         # the older ones instead of working through seconds of them while its timer waits
@@ -152,10 +152,9 @@ class PlantNode(Node):
         steps = self.plant.steps
         t_ns = self._stamp_origin_ns + steps * self.period_ns
         s = self.plant.state_vector.tolist()
-        if self._clock_pub is not None and (steps % self._clock_every == 0
-                                            or steps == self.final_step):
-            set_stamp(self._clock_msg.clock, t_ns)
-            self._clock_pub.publish(self._clock_msg)
+        if self._publish_clock is not None and (steps % self._clock_every == 0
+                                                or steps == self.final_step):
+            self._publish_clock(pack_clock(t_ns))
         b = STATE_AXIS
         self._publish_a(pack_state(t_ns, self._frame, s[X], s[V], s[P1], s[P2]))
         self._publish_b(pack_state(t_ns, self._frame, s[b + X], s[b + V], s[b + P1], s[b + P2]))

@@ -147,7 +147,7 @@ class RealtimeScheduler:
         # the age is judged at the plant time of the step, so a late tick that
         # integrates many periods centres a valve at the period its command expired
         t_ns = self._origin_ns + node.plant.steps * node.period_ns
-        node.plant.step(*(self._voltage(axis, t_ns) for axis in AXES))
+        node.plant.advance_period(*(self._voltage(axis, t_ns) for axis in AXES))
         if not publish:
             return
         t_ns = self._publish()

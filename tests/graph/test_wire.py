@@ -20,6 +20,7 @@ from rclpy.serialization import deserialize_message, serialize_message  # noqa: 
 
 from pneu_control import wire  # noqa: E402
 from pneu_interfaces.msg import CylinderState, ValveCommand  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
 
 FRAMES = ['', 'a', 'pneu_run:0123456789ab', *('x' * n for n in range(2, 10)), 'é_utf8']
 VALUES = [0.0, -0.0, 0.1, -1.3e-3, 6.0e5, 1.0e5, 5e-324, 1.7976931348623157e308,
@@ -76,6 +77,15 @@ def test_commands_read_alike_both_ways(frame_id):
         ours = wire.unpack_command(serialize_message(back))
         assert ours.stamp_ns == _stamp(sec, nanosec) and ours.frame_id == frame_id
         assert _bits(ours.voltage) == _bits(voltage) and ours.state_stamp_ns == answered
+
+
+def test_clock_bytes_are_rclpys():
+    for t_ns in (0, 1, 10_000_000, 4_999_999_999, 2**31 * 10**9 - 1, -1):
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(t_ns, 10**9)
+        assert wire.pack_clock(t_ns) == serialize_message(msg)
+        back = deserialize_message(wire.pack_clock(t_ns), Clock)
+        assert back.clock.sec * 10**9 + back.clock.nanosec == t_ns
 
 
 def test_big_endian_bytes_are_read_too():

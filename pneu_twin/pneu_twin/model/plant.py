@@ -126,9 +126,14 @@ class Plant:
         :param voltage_b_v: valve B coil voltage [V], 0-10.
         :raises CommandError: for a NaN or out-of-range voltage (the state is unchanged).
         """
+        self.advance_period(voltage_a_v, voltage_b_v)
+        return self.reading()
+
+    def advance_period(self, voltage_a_v: float, voltage_b_v: float) -> None:
+        """:meth:`step` without building the reading (the plant node reads the state
+        vector itself: issue 12, 11 us a step); the same checks."""
         self._u[0, 0] = check_voltage('voltage_a', voltage_a_v)
         self._u[0, 1] = check_voltage('voltage_b', voltage_b_v)
         advance(self._state, self._p, self._u, self.period_s, self.n_sub, self.n_rest,
                 self.mass_in_kg, self.friction_work_j)
         self.steps += 1
-        return self.reading()
