@@ -9,7 +9,8 @@
    plant's summary (one step = the plant's two states out, two commands back; counted
    from the first step, so start-up is left out); then the same nodes composed (``pneu launch
    --composed``: one process, one executor), with the EventsExecutor and with the
-   SingleThreadedExecutor, without and with the recorder; aim >= 5x real time;
+   SingleThreadedExecutor, without and with the recorder; aim >= 5x real time; beside
+   them the floor of a composed step (``graph_floor.py``: its callbacks, nothing else);
 3. real time: the same graph with the 1 ms wall-clock loop for 3 s; the plant's
    achieved period and the delay from a state's publication to the plant's receipt
    of the command answering it (p50/p99);
@@ -127,6 +128,14 @@ def run_composed(duration_s: float, executor: str, record: bool = False) -> str:
 
 def steps_per_s(line: str) -> float:
     return float(re.search(r'([\d.]+) steps/s', line).group(1))
+
+
+def composed_floor() -> tuple[float, float]:
+    """(steps/s, CPU us/step) of graph_floor.py, in a child process."""
+    out = subprocess.run([sys.executable, os.path.join(os.path.dirname(__file__), 'graph_floor.py')],
+                         capture_output=True, text=True, env=os.environ.copy(), timeout=600).stdout
+    found = re.search(r'floor ([\d.]+) steps/s, ([\d.]+) us cpu/step', out)
+    return float(found.group(1)), float(found.group(2))
 
 
 def run_graph(sim_time: bool, duration_s: float, plant_parameters: dict | None = None) -> str:
@@ -250,14 +259,20 @@ def main(lockstep_only: bool = False) -> None:
         print(f'  {line.split("] ", 1)[-1]}')
     rate = sum(rates) / len(rates)
     raw = sum(raws) / len(raws)
+    floor, floor_cpu = composed_floor()
+    print(f'composed floor (graph_floor.py): {floor:.0f} steps/s, {floor_cpu:.0f} us cpu/step; '
+          f'load {os.getloadavg()[0]:.2f}', flush=True)
     for executor in ('events', 'single'):
         for record in (False, True):
-            composed = steps_per_s(run_composed(LOCKSTEP_S, executor, record))
+            line = run_composed(LOCKSTEP_S, executor, record)
+            composed = steps_per_s(line)
+            cpu = float(re.search(r'([\d.]+) us cpu/step', line).group(1))   # every node's
             print(f'lock-step composed ({executor} executor{", with the recorder" if record else ""}): '
                   f'{composed:.0f} steps/s = {composed / 1000:.2f} x real time at 1 ms '
                   f'(aim >= {COMPOSED_AIM:g}x), {composed / rate:.2f}x the processes (mean), '
-                  f'{composed / raw:.2f} of the raw round trip (mean); load {os.getloadavg()[0]:.2f}',
-                  flush=True)
+                  f'{composed / raw:.2f} of the raw round trip (mean), {composed / floor:.2f} of '
+                  f'the floor; {cpu:.0f} us cpu/step = {cpu / floor_cpu:.2f}x the floor\'s; '
+                  f'load {os.getloadavg()[0]:.2f}', flush=True)
     if lockstep_only:
         return
     line = run_graph(False, REALTIME_S)

@@ -48,6 +48,8 @@ class LockstepScheduler:
         self._last_progress = time.monotonic()
         self._last_report = 0.0
         self._t_first_step: float | None = None
+        self._cpu_first_step = 0.0
+        self._end: tuple[float, float] | None = None    # (monotonic, process CPU) at the end
         self.stale_commands = 0
         self._housekeeping = node.create_timer(STARTUP_REPUBLISH_S, self._housekeep,
                                                clock=node.steady_clock)
@@ -121,12 +123,13 @@ class LockstepScheduler:
             return
         answers['a'] = answers['b'] = None
         if self._t_first_step is None:
-            self._t_first_step = time.monotonic()
+            self._t_first_step, self._cpu_first_step = time.monotonic(), time.process_time()
         node.plant.advance_period(voltage_a, voltage_b)
         self._current_ns = node.publish_state()
         self._last_progress = time.monotonic()
         if node.final_step is not None and node.plant.steps >= node.final_step:
             self._current_ns = None     # answers to the last state are not awaited
+            self._end = time.monotonic(), time.process_time()
             node.finish()
 
     def summary(self) -> str:
@@ -134,8 +137,11 @@ class LockstepScheduler:
         plant = self._node.plant
         rate = ''
         if self._t_first_step is not None and plant.steps > 0:
-            wall = time.monotonic() - self._t_first_step
-            rate = f', {plant.steps / wall:.0f} steps/s'
+            # from the first step to the last (or to now, when stopped); the CPU is this
+            # process's (every node's, when composed)
+            end, cpu_end = self._end or (time.monotonic(), time.process_time())
+            rate = (f', {plant.steps / (end - self._t_first_step):.0f} steps/s, '
+                    f'{(cpu_end - self._cpu_first_step) / plant.steps * 1e6:.0f} us cpu/step')
         return (f'lockstep summary: {plant.steps} steps to t = {plant.t_s:.6f} s'
                 f'{rate}, stale commands {self.stale_commands}, '
                 f'refused {self._node.refused_commands}')
