@@ -12,7 +12,7 @@ it publishes every 10 ms of sim time, ``CLOCK_PERIOD_S``, and steps when both va
 answered the current state: :mod:`pneu_twin.plant_lockstep`) and ``realtime`` (a
 wall-clock loop with a zero-order hold and a command timeout, default 1 s, chosen from
 measured gaps: see :data:`DEFAULT_COMMAND_TIMEOUT_S`; :mod:`pneu_twin.plant_realtime`).
-Parameters: :data:`PARAMETERS`.
+Parameters: :data:`PARAMETERS` (the table is in :mod:`pneu_twin.plant_parameters`).
 
 One twin per domain (:mod:`pneu_control.graph_guard`; parameter ``check_graph``):
 the plant checks every 0.5 s that it is the only publisher of the states (and of
