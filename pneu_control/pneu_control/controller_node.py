@@ -25,12 +25,13 @@ from typing import Any
 
 from rclpy.node import Node
 
-from pneu_control.contract import GAIN_V_PER_M, axis_setpoint_topic, state_topic, valve_topic
+from pneu_control.contract import (GAIN_V_PER_M, STATE_QOS as STATE_QOS_SPEC, axis_setpoint_topic,
+                                   state_topic, valve_topic)
 from pneu_control.graph_guard import RunTracker, attach_guard
 from pneu_control.logic import GAIN_RANGE, VALVE_CENTRE_V, PController, p_law_voltage
 from pneu_control.node_parameters import declare
-from pneu_control.parameters import ParamSpec
-from pneu_control.qos import SETPOINT_QOS, STATE_QOS, VALVE_QOS, overridable
+from pneu_control.parameters import ParamSpec, Range
+from pneu_control.qos import SETPOINT_QOS, VALVE_QOS, overridable, profile
 from pneu_control.raw_publish import raw_publish
 from pneu_control.runtime import run_node
 from pneu_control.wire import WireError, frame_bytes, pack_command, unpack_state
@@ -44,6 +45,10 @@ PARAMETERS = (
               read_only=False),
     ParamSpec('wait_for_setpoint', bool, False, 'do not answer states before a setpoint has '
               'arrived (lock-step scenarios); false: command 5 V (hold) until then'),
+    ParamSpec('state_history_depth', int, STATE_QOS_SPEC.depth, 'keep-last depth of the state '
+              'reader: lock-step answers every state (the default); a real-time graph sets 1, '
+              'so a controller behind the plant answers the newest state, not a backlog',
+              range=Range(1, 1_000_000)),
 )
 
 
@@ -70,8 +75,10 @@ class ControllerNode(Node):
                                  SETPOINT_QOS)
         # states in and commands out as CDR bytes (pneu_control.wire: no message objects
         # on the lock-step hot path)
-        self.create_subscription(CylinderState, state_topic(self.axis), self._on_state,
-                                 STATE_QOS, qos_overriding_options=overridable(), raw=True)
+        state_qos = profile(STATE_QOS_SPEC, depth=int(values['state_history_depth']))
+        self._state_sub = self.create_subscription(
+            CylinderState, state_topic(self.axis), self._on_state, state_qos,
+            qos_overriding_options=overridable(), raw=True)
         self._runs = RunTracker()
         self.guard = attach_guard(self, f'controller {self.axis}',
                                   (valve_topic(self.axis), state_topic(self.axis)))

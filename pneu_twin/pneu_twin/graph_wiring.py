@@ -20,6 +20,11 @@ VIEW_MODULE = 'pneu_twin.view_node'
 
 # Stopped after every other node has stopped: it records what they published last.
 LAST_TO_STOP = ('recorder',)
+# Keep-last depth of the controllers' state readers in a real-time graph: only the newest
+# state is worth answering (with 10,000 a controller behind the plant worked through a
+# backlog: answer delays p99 about 210 ms beside two busy loops, issue 12); lock-step
+# keeps the controllers' default, every state (the plant waits for each answer).
+REALTIME_CONTROLLER_STATE_DEPTH = 1
 
 
 @dataclass(frozen=True)
@@ -99,7 +104,9 @@ def graph(preset: str, ratio_a: float, stroke_a_m: float, stroke_b_m: float, gai
     for axis in ('a', 'b'):
         specs.append(NodeSpec(f'controller_{axis}', CONTROLLER_MODULE,
                               {'axis': axis, 'gain_v_per_m': float(gain_v_per_m),
-                               'wait_for_setpoint': bool(wait_for_setpoint)}))
+                               'wait_for_setpoint': bool(wait_for_setpoint),
+                               **({} if sim_time else
+                                  {'state_history_depth': REALTIME_CONTROLLER_STATE_DEPTH})}))
     specs.append(NodeSpec('splitter', SPLITTER_MODULE,
                           {'ratio_a': float(ratio_a), 'stroke_a_m': float(stroke_a_m),
                            'stroke_b_m': float(stroke_b_m)}))
