@@ -25,12 +25,14 @@ from typing import Any
 
 from rclpy.node import Node
 
-from pneu_control.contract import GAIN_V_PER_M, axis_setpoint_topic, state_topic, valve_topic
+from pneu_control.contract import (GAIN_V_PER_M, STATE_QOS as STATE_QOS_SPEC, axis_setpoint_topic,
+                                   state_topic, valve_topic)
 from pneu_control.graph_guard import RunTracker, attach_guard
-from pneu_control.logic import GAIN_RANGE, VALVE_CENTRE_V, PController
+from pneu_control.logic import GAIN_RANGE, VALVE_CENTRE_V, PController, p_law_voltage
 from pneu_control.node_parameters import declare
-from pneu_control.parameters import ParamSpec
-from pneu_control.qos import SETPOINT_QOS, STATE_QOS, VALVE_QOS, overridable
+from pneu_control.parameters import ParamSpec, Range
+from pneu_control.qos import SETPOINT_QOS, VALVE_QOS, overridable, profile
+from pneu_control.raw_publish import raw_publish
 from pneu_control.runtime import run_node
 from pneu_control.wire import WireError, frame_bytes, pack_command, unpack_state
 from pneu_interfaces.msg import CylinderState, Setpoint, ValveCommand
@@ -43,6 +45,10 @@ PARAMETERS = (
               read_only=False),
     ParamSpec('wait_for_setpoint', bool, False, 'do not answer states before a setpoint has '
               'arrived (lock-step scenarios); false: command 5 V (hold) until then'),
+    ParamSpec('state_history_depth', int, STATE_QOS_SPEC.depth, 'keep-last depth of the state '
+              'reader: lock-step answers every state (the default); a real-time graph sets 1, '
+              'so a controller behind the plant answers the newest state, not a backlog',
+              range=Range(1, 1_000_000)),
 )
 
 
@@ -64,12 +70,15 @@ class ControllerNode(Node):
         # let the controller meet a real rig whose transducers publish best effort
         self._valve_pub = self.create_publisher(ValveCommand, valve_topic(self.axis), VALVE_QOS,
                                                 qos_overriding_options=overridable())
+        self._publish = raw_publish(self._valve_pub)
         self.create_subscription(Setpoint, axis_setpoint_topic(self.axis), self._on_setpoint,
                                  SETPOINT_QOS)
         # states in and commands out as CDR bytes (pneu_control.wire: no message objects
         # on the lock-step hot path)
-        self.create_subscription(CylinderState, state_topic(self.axis), self._on_state,
-                                 STATE_QOS, qos_overriding_options=overridable(), raw=True)
+        state_qos = profile(STATE_QOS_SPEC, depth=int(values['state_history_depth']))
+        self._state_sub = self.create_subscription(
+            CylinderState, state_topic(self.axis), self._on_state, state_qos,
+            qos_overriding_options=overridable(), raw=True)
         self._runs = RunTracker()
         self.guard = attach_guard(self, f'controller {self.axis}',
                                   (valve_topic(self.axis), state_topic(self.axis)))
@@ -85,7 +94,7 @@ class ControllerNode(Node):
             self.get_logger().info(f'gain_v_per_m = {value} V/m')
 
     def _on_setpoint(self, msg: Setpoint) -> None:
-        self._setpoint_m = msg.position
+        self._setpoint_m = float(msg.position)
         self.get_logger().info(f'setpoint {self.axis} = {msg.position:.6g} m')
 
     def _other_run(self, run_id: str) -> bool:
@@ -105,12 +114,18 @@ class ControllerNode(Node):
         return False
 
     def _on_state(self, data: bytes) -> None:
+        """Answer one state (the lock-step hot path: once per step, so no work here that
+        can be done once; the run check's usual case, the run already answered, is one
+        comparison before :meth:`_other_run`)."""
         try:
             msg = unpack_state(data)
         except WireError as error:
             self.get_logger().error(f'ignored state: {error}', throttle_duration_sec=1.0)
             return
-        if self._other_run(msg.frame_id):
+        run_id = msg.frame_id
+        guard = self.guard
+        if guard is not None and (guard.conflict is not None or run_id != self._runs.current) \
+                and self._other_run(run_id):
             return
         if self._setpoint_m is None:
             if self._wait:
@@ -120,13 +135,13 @@ class ControllerNode(Node):
                 return
             voltage = VALVE_CENTRE_V
         else:
-            voltage = float(self._controller.voltage(self._setpoint_m, msg.position))
-        if self._frame[0] != msg.frame_id:
-            self._frame = (msg.frame_id, frame_bytes(msg.frame_id))
+            # PController.voltage's law, called as it calls it (same float arguments)
+            voltage = p_law_voltage(self._controller.gain_v_per_m, self._setpoint_m,
+                                    msg.position)
+        if self._frame[0] != run_id:
+            self._frame = (run_id, frame_bytes(run_id))
         # header.stamp and state_stamp: the state's; frame id: the run answered
-        self._valve_pub.publish(pack_command(msg.stamp_ns, self._frame[1], voltage,
-                                             msg.stamp_ns))
-
+        self._publish(pack_command(msg.stamp_ns, self._frame[1], voltage, msg.stamp_ns))
 
 def main(args=None) -> int:
     return run_node('controller', ControllerNode, args)
