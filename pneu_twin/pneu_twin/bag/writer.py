@@ -2,8 +2,18 @@
 
 Profile ``ros2``, ``ros2msg`` schemas with their dependencies, ``cdr`` channels with
 ``offered_qos_profiles`` and ``topic_type_hash`` metadata, chunked and compressed by
-the ``mcap`` library's writer.  The recorder node feeds it raw CDR as received; the
-benchmark and the tests feed it synthetic messages (:func:`~.cdr.encode_message`).
+:class:`~.mcap_batch_writer.BatchMcapWriter` (the file the ``mcap`` library's writer
+writes, byte for byte, at a fraction of its cost per message; ``engine='mcap'`` keeps the
+library's writer itself, the baseline of ``benchmarks/bench_recorder.py``).  The recorder
+node feeds it raw CDR as received, a batch per topic and take (:meth:`BagWriter.write_batch`);
+the benchmark and the tests feed it synthetic messages (:func:`~.cdr.encode_message`).
+
+Every payload is checked against its type before it is written (:func:`.cdr.serialized_size`:
+encapsulation, frame_id length, enough bytes), and trailing padding cut.  The check's
+answer depends only on the payload's length, its first two bytes and (for a Header) its
+frame_id length field, so it is remembered per (type, those bytes): the graph's
+fixed-size messages are checked once, and a payload that differs in any byte the check
+reads is checked afresh; no invalid payload can reach the file.
 
 A recording must survive its process: :meth:`BagWriter.flush` closes the chunk in
 progress and hands it to the OS, so a process killed outright (SIGKILL) leaves a file
@@ -24,6 +34,7 @@ from mcap.writer import CompressionType, Writer
 from pneu_control.contract import TOPICS_BY_NAME
 
 from . import cdr
+from .mcap_batch_writer import BatchMcapWriter
 from .recording_info import RECORDING_METADATA, TopicLoss, encode_recording
 from .schemas import OfferedQos, offered_qos_yaml, ros2msg_schema, type_hash
 
@@ -80,6 +91,7 @@ def check_writable(path: str | os.PathLike[str], *, option: str, overwrite: bool
     return out
 COMPRESSIONS = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
                 'none': CompressionType.NONE}
+ENGINES = ('batch', 'mcap')     # our batch writer (the default); the library's Writer
 
 
 class BagWriter:
@@ -92,19 +104,27 @@ class BagWriter:
     :param overwrite: replace an existing file instead of refusing.
     :param prefixes: ament prefixes for the schemas and type hashes (default:
         ``AMENT_PREFIX_PATH``).
+    :param engine: ``'batch'`` (:class:`~.mcap_batch_writer.BatchMcapWriter`) or
+        ``'mcap'`` (the library's ``Writer``, one call per message: the baseline); both
+        write the same file.
     :raises FileExistsError: when ``path`` exists and ``overwrite`` is False.
     """
 
     def __init__(self, path: str | os.PathLike[str], *, compression: str = 'zstd',
                  chunk_size_bytes: int = 1024 * 1024, overwrite: bool = False,
-                 prefixes: Sequence[Path] | None = None) -> None:
+                 prefixes: Sequence[Path] | None = None, engine: str = 'batch') -> None:
         if compression not in COMPRESSIONS:
             raise ValueError(f'compression {compression!r}: one of {", ".join(COMPRESSIONS)}')
+        if engine not in ENGINES:
+            raise ValueError(f'engine {engine!r}: one of {", ".join(ENGINES)}')
         self.path = Path(path)
+        self.engine = engine
         self._prefixes = prefixes
         self._file = open(self.path, 'wb' if overwrite else 'xb')
-        self._mcap = Writer(self._file, chunk_size=chunk_size_bytes,
-                            compression=COMPRESSIONS[compression])
+        make = BatchMcapWriter if engine == 'batch' else Writer
+        self._mcap = make(self._file, chunk_size=chunk_size_bytes,
+                          compression=COMPRESSIONS[compression])
+        self._sizes: dict[tuple, int] = {}     # (type, length, bytes 0-1, 12-15) -> size
         self._mcap.start(profile='ros2', library=LIBRARY)
         self._schema_ids: dict[str, int] = {}
         self._channels: dict[str, tuple[int, str]] = {}    # topic -> (channel id, msgtype)
@@ -167,6 +187,54 @@ class BagWriter:
                                else publish_time_ns,
                                sequence=self._sequence[topic] & 0xFFFFFFFF)
         self.counts[topic] += 1
+
+    def write_batch(self, topic: str, payloads: Sequence[bytes], log_times_ns: Sequence[int] | int,
+                    publish_times_ns: Sequence[int]) -> int:
+        """Append messages of one topic, in order (as :meth:`write` one by one, whose
+        file this is, byte for byte); a payload that is not a valid encoding of the
+        topic's type is left out.
+
+        :param payloads: the messages' CDR bytes.
+        :param log_times_ns: their receive times [ns], or one receive time for all.
+        :param publish_times_ns: their send times [ns].
+        :returns: how many payloads were left out as invalid.
+        :raises KeyError: for a topic not registered.
+        """
+        channel_id, msgtype = self._channels[topic]
+        sizes = self._sizes
+        kept = []
+        invalid: list[int] = []
+        for i, data in enumerate(payloads):
+            key = (msgtype, len(data), data[:2], data[12:16])
+            size = sizes.get(key)
+            if size is None:
+                try:
+                    size = sizes[key] = cdr.serialized_size(msgtype, data)
+                except cdr.CdrError:
+                    invalid.append(i)
+                    continue
+            kept.append(data if len(data) == size else data[:size])
+        if invalid:
+            valid = sorted(set(range(len(payloads))) - set(invalid))
+            if not isinstance(log_times_ns, int):
+                log_times_ns = [log_times_ns[i] for i in valid]
+            publish_times_ns = [publish_times_ns[i] for i in valid]
+        if self.engine == 'mcap':
+            self._write_each(topic, kept, log_times_ns, publish_times_ns)
+        else:
+            self._mcap.add_messages(channel_id, kept, log_times_ns, publish_times_ns,
+                                    self._sequence[topic] + 1)
+            self._sequence[topic] += len(kept)
+            self.counts[topic] += len(kept)
+        return len(invalid)
+
+    def _write_each(self, topic: str, payloads: Sequence[bytes],
+                    log_times_ns: Sequence[int] | int, publish_times_ns: Sequence[int]) -> None:
+        """The baseline: the library's writer, one call per message."""
+        if isinstance(log_times_ns, int):
+            log_times_ns = [log_times_ns] * len(payloads)
+        for data, log_time, publish_time in zip(payloads, log_times_ns, publish_times_ns):
+            self.write(topic, data, log_time, publish_time)
 
     def flush(self) -> None:
         """Close the chunk in progress and hand everything written so far to the OS."""
