@@ -74,8 +74,8 @@ class ChunkInProgress:
             entries = self.index[channel_id] = array('Q')
         add_entry = entries.append
         size = self.size
+        head_bytes = MESSAGE_HEAD.size
         sequence = first_sequence
-        added = 0
         for data, log_time, publish_time in zip(payloads, log_times, publish_times):
             length = len(data)
             parts.append(pack(opcode, fields + length, channel_id, sequence & mask,
@@ -83,11 +83,11 @@ class ChunkInProgress:
             parts.append(data)
             add_entry(log_time)
             add_entry(size)
-            size += 9 + fields + length
+            size += head_bytes + length
             sequence += 1
-            added += 1
             if size > limit_bytes:
                 break
+        added = sequence - first_sequence
         self.size = size
         self.messages += added
         return added

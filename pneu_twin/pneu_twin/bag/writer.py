@@ -201,19 +201,10 @@ class BagWriter:
         :raises KeyError: for a topic not registered.
         """
         channel_id, msgtype = self._channels[topic]
-        sizes = self._sizes
-        kept = []
+        kept = self._uniform_checked(msgtype, payloads)
         invalid: list[int] = []
-        for i, data in enumerate(payloads):
-            key = (msgtype, len(data), data[:2], data[12:16])
-            size = sizes.get(key)
-            if size is None:
-                try:
-                    size = sizes[key] = cdr.serialized_size(msgtype, data)
-                except cdr.CdrError:
-                    invalid.append(i)
-                    continue
-            kept.append(data if len(data) == size else data[:size])
+        if kept is None:
+            kept, invalid = self._each_checked(msgtype, payloads)
         if invalid:
             valid = sorted(set(range(len(payloads))) - set(invalid))
             if not isinstance(log_times_ns, int):
@@ -227,6 +218,50 @@ class BagWriter:
             self._sequence[topic] += len(kept)
             self.counts[topic] += len(kept)
         return len(invalid)
+
+    def _uniform_checked(self, msgtype: str, payloads: Sequence[bytes]) -> list[bytes] | None:
+        """``payloads`` checked and trimmed, when they all have the same length and the
+        same bytes where :func:`.cdr.serialized_size` reads (0-1 and 12-15): then its
+        answer is the same for all, so the first one's is theirs.  None otherwise
+        (they are checked one by one)."""
+        first = payloads[0] if payloads else b''
+        length = len(first)
+        if length < 2 or len(set(map(len, payloads))) != 1:
+            return None
+        joined = b''.join(payloads)
+        count = len(payloads)
+        for position in (0, 1, 12, 13, 14, 15):
+            if position >= length:
+                break              # a shorter payload: the check reads no further
+            if joined[position::length] != first[position:position + 1] * count:
+                return None
+        try:
+            size = self._size(msgtype, first)
+        except cdr.CdrError:
+            return None        # each one refused (and counted) on its own
+        return list(payloads) if size == length else [data[:size] for data in payloads]
+
+    def _each_checked(self, msgtype: str,
+                      payloads: Sequence[bytes]) -> tuple[list[bytes], list[int]]:
+        """``payloads`` checked one by one: (the valid ones trimmed, indexes of the others)."""
+        kept: list[bytes] = []
+        invalid: list[int] = []
+        for i, data in enumerate(payloads):
+            try:
+                size = self._size(msgtype, data)
+            except cdr.CdrError:
+                invalid.append(i)
+                continue
+            kept.append(data if len(data) == size else data[:size])
+        return kept, invalid
+
+    def _size(self, msgtype: str, data: bytes) -> int:
+        """:func:`.cdr.serialized_size`, remembered by exactly what it reads."""
+        key = (msgtype, len(data), data[:2], data[12:16])
+        size = self._sizes.get(key)
+        if size is None:
+            size = self._sizes[key] = cdr.serialized_size(msgtype, data)
+        return size
 
     def _write_each(self, topic: str, payloads: Sequence[bytes],
                     log_times_ns: Sequence[int] | int, publish_times_ns: Sequence[int]) -> None:
