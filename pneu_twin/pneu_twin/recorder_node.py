@@ -7,13 +7,17 @@ run.mcap``).  Thin: it subscribes, stamps, counts and queues the bytes; a thread
 
 - Keeping up (the graph sends ~5,000 msg/s): raw taps (:mod:`pneu_twin.raw_taps`: the
   CDR bytes go to the file as received, never deserialized), emptied every
-  :data:`TAKE_PERIOD_S` by a steady timer (``take_message`` in a loop, up to
-  :data:`TAKE_BATCH` per subscription and tick) instead of one executor round per
-  message.  Writing (compression, file I/O) is the writer thread's, so the executor
-  only queues.  ``benchmarks/bench_recorder.py`` measures it.
+  :data:`TAKE_PERIOD_S` by a steady timer (up to :data:`TAKE_BATCH` per subscription
+  and tick), each subscription's samples counted and queued as one batch
+  (:mod:`pneu_twin.bag.take_ledger`), written by the writer thread (compression, file
+  I/O) in batches too (:meth:`~pneu_twin.bag.BagWriter.write_batch`).  The writer
+  thread shares the interpreter lock, so its cost is the graph's in a composed one.
+  ``benchmarks/bench_recorder.py`` measures it, against the path before batching
+  (``PNEU_RECORDER_PATH=baseline``: same bag, a Python step per message).
 - ``log_time`` = the node clock when the message is taken (follows ``/clock`` when
-  ``use_sim_time`` is set), ``publish_time`` = the publisher's source timestamp, as
-  rosbag2 records them.
+  ``use_sim_time`` is set: read once per subscription and take, which is the value
+  every per-message read would give), ``publish_time`` = the publisher's source
+  timestamp, as rosbag2 records them.
 - Losses are counted, per topic (:mod:`pneu_twin.bag.delivery`): gaps in each
   publisher's publication sequence numbers, and for the periodic streams (states,
   ``/clock``) the missing periods in the header stamps as a second, independent
@@ -37,7 +41,7 @@ Parameters: :data:`PARAMETERS`.
 """
 from __future__ import annotations
 
-import time
+import os
 from collections.abc import Sequence
 from datetime import datetime
 from typing import Any
@@ -55,23 +59,22 @@ from pneu_control.node_parameters import declare
 from pneu_control.parameters import ParamSpec, Range
 from pneu_control.qos import SETPOINT_INPUT_QOS, profile
 from pneu_control.runtime import StartupError, StopSignals, run
-from pneu_control.stamps import raw_stamp_ns
 from pneu_twin.bag import BagWriter
-from pneu_twin.bag.delivery import StampGaps, TopicDelivery
 from pneu_twin.bag.queued_writer import QueuedWriter
 from pneu_twin.bag.recording_info import TopicLoss
+from pneu_twin.bag.take_ledger import TakeLedger
 from pneu_twin.bag.writer import COMPRESSIONS
-from pneu_twin.raw_taps import take_waiting, tap, taps_node
+from pneu_twin.raw_taps import drain, take_waiting, tap, taps_node
 from pneu_twin.recording_meta import format_counts, offered_qos
 
 TAKE_PERIOD_S = 0.01     # how often the taps are emptied [s, steady clock]
 TAKE_BATCH = 1000        # samples per subscription and tick at most: every topic gets its turn
 DEFAULT_FLUSH_PERIOD_S = 0.5
 GRAPH_CHECK_PERIOD_S = 0.5   # how often publisher counts are looked at [s]
-DRAIN_QUIET_S = 0.2      # no message for this long: the backlog is taken [s]
-DRAIN_LATE_S = 0.2       # received this long after the stop: past the backlog [s]
-DRAIN_MAX_S = 30.0       # never drain longer than this [s]
 PERIODIC_TYPES = (CYLINDER_STATE_TYPE, CLOCK_TYPE)   # one sample per period: stamps checkable
+# PNEU_RECORDER_PATH=baseline: the recorder as before issue 12's batching (a Python step
+# per message, the mcap library's writer); for benchmarks/bench_recorder.py, same bag
+BASELINE_ENV = 'PNEU_RECORDER_PATH'
 
 PARAMETERS = (
     ParamSpec('output', str, '', 'file to create; empty: pneu_<date>_<time>.mcap'),
@@ -109,15 +112,17 @@ class Recorder(Node):
             raise StartupError(f'not twin topics: {", ".join(unknown)} '
                                f'(known: {", ".join(TOPICS_BY_NAME)})')
         self.topics: tuple[str, ...] = tuple(topics)
-        self.delivery = {t: TopicDelivery(dedup=TOPICS_BY_NAME[t].latched) for t in topics}
-        self.stamp_gaps = {t: StampGaps() for t in topics
-                           if TOPICS_BY_NAME[t].msgtype in PERIODIC_TYPES}
-        self.taken = 0                 # messages taken from DDS so far
-        self.last_received_ns = 0      # DDS receive time of the last one [ns, wall clock]
+        self.ledger = TakeLedger(
+            topics, dedup_topics=[t for t in topics if TOPICS_BY_NAME[t].latched],
+            periodic_topics=[t for t in topics if TOPICS_BY_NAME[t].msgtype in PERIODIC_TYPES])
+        self.delivery = self.ledger.delivery
+        self.stamp_gaps = self.ledger.stamp_gaps
         self._registered: set[str] = set()
         self._clock = self.get_clock()
+        self._baseline = os.environ.get(BASELINE_ENV) == 'baseline'
         self.writer = QueuedWriter(BagWriter(output, compression=values['compression'],
-                                             overwrite=values['overwrite']),
+                                             overwrite=values['overwrite'],
+                                             engine='mcap' if self._baseline else 'batch'),
                                    float(values['flush_period_s']))
         self._taps_node = taps_node(self, 'pneu_recorder_taps')
         self._taps = [(topic, sub) for topic in topics
@@ -137,28 +142,47 @@ class Recorder(Node):
 
     def take_all(self) -> None:
         """Take every sample waiting on the taps (each subscription up to TAKE_BATCH)."""
+        if self._baseline:
+            for topic, subscription in self._taps:
+                for data, info in take_waiting(subscription, TAKE_BATCH):
+                    self._take(topic, data, info)
+            return
+        sim_time = self._clock.ros_time_is_active
         for topic, subscription in self._taps:
-            for data, info in take_waiting(subscription, TAKE_BATCH):
-                self._take(topic, data, info)
+            samples = take_waiting(subscription, TAKE_BATCH)
+            if samples:
+                self._take_batch(topic, samples, self._clock.now().nanoseconds
+                                 if sim_time else None)
 
-    def _take(self, topic: str, data: bytes, info: dict[str, int]) -> None:
-        log_time_ns = self._clock.now().nanoseconds
-        source_ns = info.get('source_timestamp', log_time_ns)
-        self.taken += 1
-        self.last_received_ns = info.get('received_timestamp') or time.time_ns()
-        if not self.delivery[topic].accept(info.get('publication_sequence_number', 0),
-                                           source_ns, data):
-            return                                   # the same sample, by another QoS
+    def _take_batch(self, topic: str, samples: list, sim_now_ns: int | None) -> None:
+        """The samples of one subscription, taken just now, as :meth:`_take` one by one.
+
+        :param sim_now_ns: the node clock [ns] when it follows ``/clock``: one read,
+            because a subscription callback sets that clock and none runs during this
+            timer callback, so a read per message would return this value every time;
+            None on the system clock, which the ledger then reads per message (rcl's
+            ROS clock without an override reads ``CLOCK_REALTIME``, as ``time.time_ns``).
+        """
+        batch = self.ledger.batch(topic, samples, sim_now_ns)
+        if batch is not None:
+            self._register(topic)
+            self.writer.write_batch(topic, *batch)
+
+    def _register(self, topic: str) -> None:
         if topic not in self._registered:
             # Registered at the first message, when its publishers are known: rosbag2
             # records the QoS they offer.
             self._registered.add(topic)
             publishers = self.get_publishers_info_by_topic(topic)
             self.writer.add_topic(topic, [offered_qos(p.qos_profile) for p in publishers])
-        gaps = self.stamp_gaps.get(topic)
-        if gaps is not None and len(data) >= 12:
-            gaps.add(raw_stamp_ns(data))
-        self.writer.write(topic, data, log_time_ns, source_ns)
+
+    def _take(self, topic: str, data: bytes, info: dict[str, int]) -> None:
+        """One sample (the baseline path, :data:`BASELINE_ENV`)."""
+        log_time_ns = self._clock.now().nanoseconds
+        source_ns = self.ledger.one(topic, data, info, log_time_ns)
+        if source_ns is not None:
+            self._register(topic)
+            self.writer.write(topic, data, log_time_ns, source_ns)
 
     def _check_publishers(self) -> None:
         """Several publishers at once on a topic make its sequence count unknown."""
@@ -216,29 +240,6 @@ class _WriteFailed:
 
     def done(self) -> bool:
         return self._writer.error is not None
-
-
-def drain(node: Recorder, executor: Executor, stop: StopSignals) -> None:
-    """Take what DDS had received, or had in flight, when the stop was asked for.
-
-    Ends after ``DRAIN_QUIET_S`` without a message (a graph that has stopped), at a
-    message received more than ``DRAIN_LATE_S`` after the request (a graph still
-    running: the backlog and what was in flight are in), at a second signal, or
-    after ``DRAIN_MAX_S``.
-    """
-    deadline = time.monotonic() + DRAIN_MAX_S
-    late_ns = (stop.at_ns or time.time_ns()) + int(DRAIN_LATE_S * 1e9)
-    last_taken_at = time.monotonic()
-    while stop.count < 2 and time.monotonic() < deadline:
-        taken = node.taken
-        executor.spin_once(timeout_sec=DRAIN_QUIET_S)   # may run the flush timer instead
-        now = time.monotonic()
-        if node.taken != taken:
-            last_taken_at = now
-            if node.last_received_ns > late_ns:
-                return
-        elif now - last_taken_at >= DRAIN_QUIET_S:
-            return
 
 
 class RecordingFailed(Exception):

@@ -1,7 +1,7 @@
 """A :class:`~.writer.BagWriter` fed through a queue by a thread of its own (ROS-free).
 
 The recorder's executor only appends to a queue (``collections.deque.append`` is
-atomic, no lock); this thread takes everything queued, writes it, and closes a chunk
+atomic, no lock), one entry per topic and take (:meth:`QueuedWriter.write_batch`); this thread takes everything queued, writes it, and closes a chunk
 every ``flush_period_s`` on the steady clock (so a killed recorder leaves a file
 readable up to its last flush, and a stalled ``/clock`` does not stop the flushing).
 Compression and file writes thus never hold up the taking of messages from DDS.
@@ -51,8 +51,14 @@ class QueuedWriter:
         """Queue one message (see :meth:`BagWriter.write`)."""
         self._queue.append((topic, data, log_time_ns, publish_time_ns))
 
+    def write_batch(self, topic: str, payloads: list[bytes], log_times_ns: list[int] | int,
+                    publish_times_ns: list[int]) -> None:
+        """Queue messages of one topic, in order (see :meth:`BagWriter.write_batch`):
+        one queue entry for the lot."""
+        self._queue.append((topic, payloads, log_times_ns, publish_times_ns))
+
     def backlog(self) -> int:
-        """Messages queued, not yet written."""
+        """Entries queued (messages, batches, topics), not yet written."""
         return len(self._queue)
 
     def _run(self) -> None:
@@ -64,9 +70,12 @@ class QueuedWriter:
                 while queue:
                     topic, data, log_time, publish_time = queue.popleft()
                     if self.error is not None:
-                        self.dropped += data is not None
+                        self.dropped += 0 if data is None else \
+                            len(data) if isinstance(data, list) else 1
                     elif data is None:
                         writer.add_topic(topic, offered_qos=log_time)
+                    elif isinstance(data, list):
+                        self.invalid += writer.write_batch(topic, data, log_time, publish_time)
                     else:
                         try:
                             writer.write(topic, data, log_time, publish_time)

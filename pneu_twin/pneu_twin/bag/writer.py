@@ -8,12 +8,8 @@ library's writer itself, the baseline of ``benchmarks/bench_recorder.py``).  The
 node feeds it raw CDR as received, a batch per topic and take (:meth:`BagWriter.write_batch`);
 the benchmark and the tests feed it synthetic messages (:func:`~.cdr.encode_message`).
 
-Every payload is checked against its type before it is written (:func:`.cdr.serialized_size`:
-encapsulation, frame_id length, enough bytes), and trailing padding cut.  The check's
-answer depends only on the payload's length, its first two bytes and (for a Header) its
-frame_id length field, so it is remembered per (type, those bytes): the graph's
-fixed-size messages are checked once, and a payload that differs in any byte the check
-reads is checked afresh; no invalid payload can reach the file.
+Every payload is checked against its type before it is written, and trailing padding
+cut (:mod:`.payload_check`).
 
 A recording must survive its process: :meth:`BagWriter.flush` closes the chunk in
 progress and hands it to the OS, so a process killed outright (SIGKILL) leaves a file
@@ -35,6 +31,7 @@ from pneu_control.contract import TOPICS_BY_NAME
 
 from . import cdr
 from .mcap_batch_writer import BatchMcapWriter
+from .payload_check import PayloadCheck
 from .recording_info import RECORDING_METADATA, TopicLoss, encode_recording
 from .schemas import OfferedQos, offered_qos_yaml, ros2msg_schema, type_hash
 
@@ -124,7 +121,7 @@ class BagWriter:
         make = BatchMcapWriter if engine == 'batch' else Writer
         self._mcap = make(self._file, chunk_size=chunk_size_bytes,
                           compression=COMPRESSIONS[compression])
-        self._sizes: dict[tuple, int] = {}     # (type, length, bytes 0-1, 12-15) -> size
+        self._check = PayloadCheck()
         self._mcap.start(profile='ros2', library=LIBRARY)
         self._schema_ids: dict[str, int] = {}
         self._channels: dict[str, tuple[int, str]] = {}    # topic -> (channel id, msgtype)
@@ -201,10 +198,7 @@ class BagWriter:
         :raises KeyError: for a topic not registered.
         """
         channel_id, msgtype = self._channels[topic]
-        kept = self._uniform_checked(msgtype, payloads)
-        invalid: list[int] = []
-        if kept is None:
-            kept, invalid = self._each_checked(msgtype, payloads)
+        kept, invalid = self._check.batch(msgtype, payloads)
         if invalid:
             valid = sorted(set(range(len(payloads))) - set(invalid))
             if not isinstance(log_times_ns, int):
@@ -218,50 +212,6 @@ class BagWriter:
             self._sequence[topic] += len(kept)
             self.counts[topic] += len(kept)
         return len(invalid)
-
-    def _uniform_checked(self, msgtype: str, payloads: Sequence[bytes]) -> list[bytes] | None:
-        """``payloads`` checked and trimmed, when they all have the same length and the
-        same bytes where :func:`.cdr.serialized_size` reads (0-1 and 12-15): then its
-        answer is the same for all, so the first one's is theirs.  None otherwise
-        (they are checked one by one)."""
-        first = payloads[0] if payloads else b''
-        length = len(first)
-        if length < 2 or len(set(map(len, payloads))) != 1:
-            return None
-        joined = b''.join(payloads)
-        count = len(payloads)
-        for position in (0, 1, 12, 13, 14, 15):
-            if position >= length:
-                break              # a shorter payload: the check reads no further
-            if joined[position::length] != first[position:position + 1] * count:
-                return None
-        try:
-            size = self._size(msgtype, first)
-        except cdr.CdrError:
-            return None        # each one refused (and counted) on its own
-        return list(payloads) if size == length else [data[:size] for data in payloads]
-
-    def _each_checked(self, msgtype: str,
-                      payloads: Sequence[bytes]) -> tuple[list[bytes], list[int]]:
-        """``payloads`` checked one by one: (the valid ones trimmed, indexes of the others)."""
-        kept: list[bytes] = []
-        invalid: list[int] = []
-        for i, data in enumerate(payloads):
-            try:
-                size = self._size(msgtype, data)
-            except cdr.CdrError:
-                invalid.append(i)
-                continue
-            kept.append(data if len(data) == size else data[:size])
-        return kept, invalid
-
-    def _size(self, msgtype: str, data: bytes) -> int:
-        """:func:`.cdr.serialized_size`, remembered by exactly what it reads."""
-        key = (msgtype, len(data), data[:2], data[12:16])
-        size = self._sizes.get(key)
-        if size is None:
-            size = self._sizes[key] = cdr.serialized_size(msgtype, data)
-        return size
 
     def _write_each(self, topic: str, payloads: Sequence[bytes],
                     log_times_ns: Sequence[int] | int, publish_times_ns: Sequence[int]) -> None:
