@@ -72,13 +72,17 @@ def takes(count: int, seed: int) -> list[tuple[str, list[tuple[bytes, dict]], in
 
 
 def record(path: Path, recording, baseline: bool, chunk_size_bytes: int,
-           compression: str = 'zstd') -> tuple[dict, TakeLedger, int]:
-    """The recorder's path minus DDS: ledger, queue, writer thread, bag."""
+           compression: str = 'zstd',
+           flush_period_s: float = 1e6) -> tuple[dict, TakeLedger, int]:
+    """The recorder's path minus DDS: ledger, queue, writer thread, bag.  The timed
+    flush (a chunk closed every ``flush_period_s`` of wall time) is off by default, so
+    chunks close by size alone, where the same input puts them."""
     ledger = TakeLedger(TOPICS, dedup_topics=[SETPOINT_TOPIC],
                         periodic_topics=[STATE_A_TOPIC, STATE_B_TOPIC, CLOCK_TOPIC])
     writer = QueuedWriter(BagWriter(path, chunk_size_bytes=chunk_size_bytes,
                                     compression=compression,
-                                    engine='mcap' if baseline else 'batch'), 0.05)
+                                    engine='mcap' if baseline else 'batch'),
+                          flush_period_s)
     registered = set()
     for topic, samples, clock_ns in recording:
         if baseline:
@@ -142,7 +146,7 @@ def test_rosbags_and_our_reader_read_the_batched_file(tmp_path):
     from pneu_twin.bag import read_topics
     recording = takes(3000, seed=7)
     path = tmp_path / 'new.mcap'
-    _counts, ledger, _invalid = record(path, recording, False, 4096)
+    _counts, ledger, _invalid = record(path, recording, False, 4096, flush_period_s=0.01)
     expected = read_back(path)
     with AnyReader([path]) as reader:
         seen = [(c.topic, bytes(raw), t) for c, t, raw in reader.messages()]
