@@ -14,6 +14,9 @@
    state), and the recorder's loss count.
 
     python benchmarks/bench_recorder.py [--seconds 8] [--load]
+
+The recorder's per-message cost, before and after batching, in one run (in-process, and
+the composed graph with it): ``benchmarks/bench_recorder_cost.py``.
 """
 from __future__ import annotations
 

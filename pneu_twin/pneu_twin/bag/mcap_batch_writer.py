@@ -6,7 +6,8 @@ offsets, CRCs) writes for the same calls, byte for byte: the same records in the
 same order, chunks closed at the same sizes, the same compression call
 (``tests/bag/test_batch_writer.py`` compares whole files).  What differs is the cost
 per message: the messages of a chunk are packed by :class:`~.mcap_chunk.ChunkInProgress`
-(one ``struct.pack`` each) instead of a dataclass and a dozen ``BytesIO`` calls; every
+(with numpy, all at once when the chunk closes) instead of a dataclass and a dozen
+``BytesIO`` calls each; every
 other record (header, schema, channel, chunk, chunk index, metadata, statistics,
 summary, footer) is encoded by the library's own record classes.
 ``benchmarks/bench_recorder.py`` measures the difference.
@@ -108,11 +109,8 @@ class BatchMcapWriter:
         count = len(payloads)
         if count == 0:
             return
-        if isinstance(log_times, int):
-            low = high = log_times
-            log_times = (log_times,) * count
-        else:
-            low, high = min(log_times), max(log_times)
+        single = isinstance(log_times, int)
+        low, high = (log_times, log_times) if single else (min(log_times), max(log_times))
         stats = self._statistics
         stats.message_start_time = low if stats.message_count == 0 \
             else min(low, stats.message_start_time)
@@ -121,10 +119,11 @@ class BatchMcapWriter:
         stats.message_count += count
         done = 0
         while done < count:
-            added = self._chunk.add_messages(channel_id, payloads[done:] if done else payloads,
-                                             log_times[done:] if done else log_times,
-                                             publish_times[done:] if done else publish_times,
-                                             first_sequence + done, self._chunk_size)
+            added = self._chunk.add_messages(
+                channel_id, payloads[done:] if done else payloads,
+                log_times if single or not done else log_times[done:],
+                publish_times[done:] if done else publish_times,
+                first_sequence + done, self._chunk_size)
             done += added
             if self._chunk.size > self._chunk_size:
                 self._close_chunk()
