@@ -8,16 +8,19 @@
    alternating on the same takes.  The path before is ``TakeLedger.one`` +
    ``BagWriter(engine='mcap')`` (the ``mcap`` library's writer), kept for this.
 2. ``--graph``: the composed lock-step graph (``pneu launch --composed --sim-time
-   --record``, 5 s step), steps/s without the recorder, with the recorder before
-   (``PNEU_RECORDER_PATH=baseline``) and now, alternating.
+   --record``, 20 s step), without the recorder, with the recorder before
+   (``PNEU_RECORDER_PATH=baseline``) and now, alternating: steps/s, and the CPU time of
+   each run's process, which a shared machine's load changes far less than the rate
+   (the recorder's cost per message = CPU with it minus CPU without, over its messages).
 
-    python benchmarks/bench_recorder_cost.py [--graph] [--repeats 3]
+    python benchmarks/bench_recorder_cost.py [--graph] [--repeats 3] [--duration 20]
 """
 from __future__ import annotations
 
 import argparse
 import os
 import re
+import resource
 import subprocess
 import sys
 import tempfile
@@ -28,7 +31,8 @@ from pneu_control.contract import (CLOCK_TOPIC, STATE_A_TOPIC, STATE_B_TOPIC, VA
                                    VALVE_B_TOPIC)
 
 STREAMS = (STATE_A_TOPIC, STATE_B_TOPIC, VALVE_A_TOPIC, VALVE_B_TOPIC, CLOCK_TOPIC)
-GRAPH_S = 5.0      # the composed scenario's length [s, sim time]
+GRAPH_S = 20.0     # the composed scenario's length [s, sim time]
+GRAPH_RATE = 4 * 1000.0 + 100.0   # messages per sim second: 4 streams at 1 kHz, /clock 100 Hz
 
 
 def _graph_takes(ticks: int, steps_per_tick: int) -> list:
@@ -93,53 +97,70 @@ def per_message_cost(repeats: int = 3) -> None:
               f'load {os.getloadavg()[0]:.2f}', flush=True)
 
 
-def composed_steps_per_s(record: str | None) -> float:
-    """One composed lock-step run; ``record``: None (no recorder), 'baseline' or 'batched'."""
+def composed_run(record: str | None, duration_s: float) -> tuple[float, float]:
+    """One composed lock-step run; ``record``: None (no recorder), 'baseline' or 'batched'.
+
+    :returns: (steps/s as the plant reports it, CPU time of the run's process [s]: user +
+        system, every thread; unlike the rate, it does not depend on how much of the
+        shared cores the run got).
+    """
     env = os.environ.copy()
     env.pop('PNEU_RECORDER_PATH', None)
     if record == 'baseline':
         env['PNEU_RECORDER_PATH'] = 'baseline'
     with tempfile.TemporaryDirectory(prefix='bench-cost-') as folder:
         args = [sys.executable, '-m', 'pneu_twin.cli', 'launch', '--composed', '--sim-time',
-                '--setpoint', '0.1', '--duration', str(GRAPH_S)]
+                '--setpoint', '0.1', '--duration', str(duration_s)]
         if record:
             args += ['--record', os.path.join(folder, 'bench.mcap')]
-        done = subprocess.run(args, capture_output=True, text=True, env=env, timeout=600)
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        done = subprocess.run(args, capture_output=True, text=True, env=env, timeout=900)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
     line = next((line for line in done.stdout.splitlines() if '[plant] lockstep summary' in line),
                 None)
     if done.returncode != 0 or line is None:
         raise SystemExit(f'bench: composed run failed ({done.returncode}):\n{done.stdout[-2000:]}')
-    return float(re.search(r'([\d.]+) steps/s', line).group(1))
+    cpu_s = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return float(re.search(r'([\d.]+) steps/s', line).group(1)), cpu_s
 
 
-def graph(repeats: int) -> None:
+def graph(repeats: int, duration_s: float) -> None:
     from pneu_twin.domain import claim_domain
     lease = claim_domain()
     os.environ.update(lease.env())
-    rates: dict[str | None, list[float]] = {None: [], 'baseline': [], 'batched': []}
+    runs: dict[str | None, list[tuple[float, float]]] = {None: [], 'baseline': [], 'batched': []}
     try:
         for _ in range(repeats):
-            for record, results in rates.items():
-                results.append(composed_steps_per_s(record))
-                print(f'  composed, recorder {record or "off"}: {results[-1]:.0f} steps/s; '
-                      f'load {os.getloadavg()[0]:.2f}', flush=True)
+            for record, results in runs.items():
+                results.append(composed_run(record, duration_s))
+                print(f'  composed, recorder {record or "off"}: {results[-1][0]:.0f} steps/s, '
+                      f'{results[-1][1]:.2f} s CPU; load {os.getloadavg()[0]:.2f}', flush=True)
     finally:
         lease.release()
-    off, before, now = (sum(rates[k]) / repeats for k in (None, 'baseline', 'batched'))
-    print(f'composed lock-step ({GRAPH_S:g} s step, mean of {repeats}, alternating): '
-          f'{off:.0f} steps/s without the recorder, {before:.0f} with it before '
-          f'({before / off:.2f} of without), {now:.0f} now ({now / off:.2f} of without; '
-          f'{now / before:.2f}x before); {now / 1000:.2f}x real time at 1 ms', flush=True)
+    rate = {k: sum(r for r, _ in v) / repeats for k, v in runs.items()}
+    cpu = {k: min(c for _, c in v) for k, v in runs.items()}
+    messages = duration_s * GRAPH_RATE
+    before, now = ((cpu[k] - cpu[None]) / messages * 1e6 for k in ('baseline', 'batched'))
+    print(f'composed lock-step ({duration_s:g} s step, {repeats} runs each, alternating): '
+          f'steps/s (mean) {rate[None]:.0f} without the recorder, {rate["baseline"]:.0f} with '
+          f'it before, {rate["batched"]:.0f} now ({rate["batched"] / rate["baseline"]:.2f}x '
+          f'before; {rate["batched"] / 1000:.2f}x real time at 1 ms)', flush=True)
+    print(f'  CPU of the whole run (least of {repeats}): {cpu[None]:.2f} s without the '
+          f'recorder, {cpu["baseline"]:.2f} s before, {cpu["batched"]:.2f} s now: the '
+          f'recorder {before:.1f} us per message before, {now:.1f} us now '
+          f'({before / now if now > 0 else float("inf"):.2f}x less; {messages:.0f} messages, '
+          f'start-up included)', flush=True)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--graph', action='store_true', help='also the composed graph A/B')
     parser.add_argument('--repeats', type=int, default=3)
+    parser.add_argument('--duration', type=float, default=GRAPH_S, help='graph scenario [s]')
     args = parser.parse_args()
     per_message_cost(args.repeats)
     if args.graph:
-        graph(args.repeats)
+        graph(args.repeats, args.duration)
 
 
 if __name__ == '__main__':

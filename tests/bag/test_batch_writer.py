@@ -208,3 +208,66 @@ def test_batched_delivery_counts_equal_one_by_one():
     clean.batch(STATE_A_TOPIC, [(b'', {'publication_sequence_number': s})
                                 for s in (4, 5, 7, 10)], 0)
     assert clean.delivery[STATE_A_TOPIC].result() == TopicLoss(4, 3, BY_SEQUENCE)
+
+
+def test_the_recorder_nodes_two_paths_write_the_same_bag(tmp_path, monkeypatch):
+    """The node's own code: ``_take`` per sample (``PNEU_RECORDER_PATH=baseline``) and
+    ``take_all``'s ``_take_batch``, on sim time, fed the same takes."""
+    rclpy = pytest.importorskip('rclpy')
+    from rclpy.parameter import Parameter
+    from rclpy.time import Time
+
+    from pneu_twin.recorder_node import BASELINE_ENV, Recorder
+    recording = takes(1500, seed=5)
+    rclpy.init()
+    try:
+        bags = {}
+        for path_kind in ('baseline', 'batched'):
+            monkeypatch.setenv(BASELINE_ENV, path_kind)
+            bag = tmp_path / f'{path_kind}.mcap'
+            node = Recorder(parameter_overrides=[
+                Parameter('output', value=str(bag)), Parameter('use_sim_time', value=True),
+                Parameter('flush_period_s', value=1e6), Parameter('topics', value=list(TOPICS))])
+            try:
+                for topic, samples, clock_ns in recording:
+                    node.get_clock().set_ros_time_override(Time(nanoseconds=clock_ns))
+                    if path_kind == 'baseline':
+                        for data, info in samples:
+                            node._take(topic, data, info)
+                    elif samples:
+                        node._take_batch(topic, samples, node.get_clock().now().nanoseconds)
+                bags[path_kind] = (node.conclude(), node.losses())
+            finally:
+                node.destroy_node()
+        assert bags['batched'][0][1:] == bags['baseline'][0][1:]     # counts, report
+        assert bags['batched'][1] == bags['baseline'][1]
+        new, old = tmp_path / 'batched.mcap', tmp_path / 'baseline.mcap'
+        assert new.read_bytes() == old.read_bytes()
+        assert len(read_back(new)) == sum(bags['batched'][0][1].values()) > 1000
+    finally:
+        rclpy.try_shutdown()
+
+
+@pytest.mark.parametrize('chunk_size_bytes', [300, 64 * 1024])
+def test_single_writes_and_batches_mixed_give_the_librarys_file(tmp_path, chunk_size_bytes):
+    """``write`` one by one and ``write_batch`` interleaved on the same channels (as the
+    synthetic bags and the recorder do): the library's file, byte for byte."""
+    recording = takes(1500, seed=chunk_size_bytes + 1)
+    paths = {engine: tmp_path / f'{engine}.mcap' for engine in ('mcap', 'batch')}
+    for engine, path in paths.items():
+        pick = random.Random(1)
+        with BagWriter(path, chunk_size_bytes=chunk_size_bytes, engine=engine) as writer:
+            for topic in TOPICS:
+                writer.add_topic(topic)
+            for topic, samples, clock_ns in recording:
+                payloads = [data for data, _info in samples]
+                publish = [info['source_timestamp'] for _data, info in samples]
+                if engine == 'mcap' or pick.random() < 0.5:
+                    for data, time_ns in zip(payloads, publish):
+                        try:
+                            writer.write(topic, data, clock_ns, time_ns)
+                        except cdr.CdrError:
+                            pass
+                else:
+                    writer.write_batch(topic, payloads, clock_ns, publish)
+    assert paths['batch'].read_bytes() == paths['mcap'].read_bytes()

@@ -94,7 +94,14 @@ class BatchMcapWriter:
     def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int,
                     sequence: int = 0) -> None:
         """One message (the library's call); sequence as given."""
-        self.add_messages(channel_id, (data,), (log_time,), (publish_time,), sequence)
+        stats = self._statistics
+        stats.message_start_time = log_time if stats.message_count == 0 \
+            else min(log_time, stats.message_start_time)
+        stats.message_end_time = max(log_time, stats.message_end_time)
+        stats.channel_message_counts[channel_id] += 1
+        stats.message_count += 1
+        self._chunk.add_message(channel_id, data, log_time, publish_time, sequence)
+        self._maybe_close_chunk()
 
     def add_messages(self, channel_id: int, payloads: Sequence[bytes],
                      log_times: Sequence[int] | int, publish_times: Sequence[int],

@@ -28,6 +28,7 @@ MESSAGE_FIELDS_BYTES = MESSAGE_HEAD_BYTES - 9      # the record length without t
 # opcode, record length, channel id, length of the (log time, offset) pairs
 MESSAGE_INDEX_HEAD = struct.Struct('<BQHI')
 _SEQUENCE_MASK = 0xFFFFFFFF                         # the record's sequence is uint32
+_MESSAGE_HEAD = struct.Struct('<BQHIQQ')             # one Message record's head
 
 
 def message_rows(payload_bytes: int) -> np.dtype:
@@ -65,11 +66,23 @@ class ChunkInProgress:
         self.size = 0
         self.messages = 0
         self._index_cache: dict[int, np.ndarray] | None = None
+        self._singles: dict[int, list[int]] = {}   # channel -> log time, offset, ...
 
     def add_record(self, record: bytes) -> None:
         """A schema or channel record, already encoded."""
         self.segments.append(record)
         self.size += len(record)
+
+    def add_message(self, channel_id: int, data: bytes, log_time: int, publish_time: int,
+                    sequence: int) -> None:
+        """One message, its record packed now (a run of one would cost more)."""
+        self.segments.append(_MESSAGE_HEAD.pack(Opcode.MESSAGE.value,
+                                                MESSAGE_FIELDS_BYTES + len(data), channel_id,
+                                                sequence & _SEQUENCE_MASK, log_time,
+                                                publish_time) + data)
+        self._singles.setdefault(channel_id, []).extend((log_time, self.size))
+        self.size += MESSAGE_HEAD_BYTES + len(data)
+        self.messages += 1
 
     def add_messages(self, channel_id: int, payloads: Sequence[bytes],
                      log_times: Sequence[int] | int, publish_times: Sequence[int],
@@ -155,22 +168,40 @@ class ChunkInProgress:
         if self._index_cache is not None:
             return self._index_cache
         runs_of: dict[int, list[_Run]] = {}
+        first_offset: dict[int, int] = {}
         for run in self._runs():
             runs_of.setdefault(run.channel_id, []).append(run)
+            first_offset.setdefault(run.channel_id, run.offset)
+        for channel_id, singles in self._singles.items():
+            runs_of.setdefault(channel_id, [])
+            first_offset[channel_id] = min(first_offset.get(channel_id, singles[1]), singles[1])
         index = {}
-        for channel_id, runs in runs_of.items():
-            counts = np.array([run.count for run in runs], dtype=np.int64)
-            record = np.array([MESSAGE_HEAD_BYTES + run.payload_bytes for run in runs],
-                              dtype=np.int64)
-            first = np.array([run.offset for run in runs], dtype=np.int64)
-            within = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts,
-                                                              counts)
-            pairs = np.empty((len(within), 2), dtype='<u8')
-            pairs[:, 0] = _column(runs, 'log_times')
-            pairs[:, 1] = np.repeat(first, counts) + within * np.repeat(record, counts)
+        # channels in the order of their first message in the chunk
+        for channel_id in sorted(runs_of, key=first_offset.__getitem__):
+            pairs = self._run_pairs(runs_of[channel_id])
+            singles = self._singles.get(channel_id)
+            if singles:       # merged with the runs' in arrival (= offset) order
+                pairs = np.concatenate([pairs, np.array(singles, dtype='<u8').reshape(-1, 2)])
+                pairs = pairs[np.argsort(pairs[:, 1], kind='stable')]
             index[channel_id] = pairs
         self._index_cache = index
         return index
+
+    @staticmethod
+    def _run_pairs(runs: list[_Run]) -> np.ndarray:
+        """(log time, offset) of the runs' messages, in order."""
+        if not runs:
+            return np.empty((0, 2), dtype='<u8')
+        counts = np.array([run.count for run in runs], dtype=np.int64)
+        record = np.array([MESSAGE_HEAD_BYTES + run.payload_bytes for run in runs],
+                          dtype=np.int64)
+        first = np.array([run.offset for run in runs], dtype=np.int64)
+        within = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts,
+                                                          counts)
+        pairs = np.empty((len(within), 2), dtype='<u8')
+        pairs[:, 0] = _column(runs, 'log_times')
+        pairs[:, 1] = np.repeat(first, counts) + within * np.repeat(record, counts)
+        return pairs
 
     def time_range(self) -> tuple[int, int]:
         """(earliest, latest) log time of the chunk's messages [ns]; the library keeps
