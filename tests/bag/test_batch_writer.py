@@ -6,6 +6,7 @@ ones.  ROS-free except the last test, which drives the recorder node's own two p
 from __future__ import annotations
 
 import random
+import time
 from pathlib import Path
 
 import pytest
@@ -271,3 +272,20 @@ def test_single_writes_and_batches_mixed_give_the_librarys_file(tmp_path, chunk_
                 else:
                     writer.write_batch(topic, payloads, clock_ns, publish)
     assert paths['batch'].read_bytes() == paths['mcap'].read_bytes()
+
+
+def test_a_write_that_raises_stops_the_recording_loudly_not_the_thread_silently(tmp_path):
+    """A time outside MCAP's unsigned 64-bit range makes the writer raise (not OSError):
+    the queue's thread must record the failure (what the recorder reports and stops on),
+    not die and leave the recording running into a queue nobody empties."""
+    queued = QueuedWriter(BagWriter(tmp_path / 'bad.mcap'), flush_period_s=1e6)
+    queued.add_topic(STATE_A_TOPIC)
+    good = cdr.encode_message(cdr.CYLINDER_STATE, {'header.stamp.sec': 1, 'position': 0.1})
+    queued.write(STATE_A_TOPIC, good, -1, -1)
+    queued.write_batch(STATE_A_TOPIC, [good, good], [1, 2], [1, 2])
+    deadline = time.monotonic() + 30.0
+    while queued.error is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert queued.error is not None and 'the bag writer failed' in str(queued.error)
+    queued.close()
+    assert queued.dropped == 2         # the batch after the failure is counted, not written

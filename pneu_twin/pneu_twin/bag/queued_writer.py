@@ -12,6 +12,7 @@ stops the writing: :attr:`QueuedWriter.error` holds it, later messages are dropp
 """
 from __future__ import annotations
 
+import errno
 import threading
 import time
 from collections import deque
@@ -87,6 +88,9 @@ class QueuedWriter:
                     next_flush = time.monotonic() + self._flush_period_s
             except OSError as error:
                 self.error = error
+                writer.abandon()
+            except Exception as error:   # e.g. a time outside MCAP's range: never silently
+                self.error = OSError(errno.EIO, f'the bag writer failed: {error!r}')
                 writer.abandon()
             if stopping and not queue:
                 return
