@@ -38,6 +38,9 @@ ALONE: tuple[str, ...] = (
     'tests/graph/test_setpoint_delivery.py',  # setpoints under its own two busy loops
     'tests/graph/test_shutdown.py',          # a real-time graph stopped by a signal
     'tests/view/test_graph.py',              # real-time view: no valve timeout with clients
+    # a real-time graph and a plant started by hand: 27 s alone beside two busy loops,
+    # 97 s beside the other worker at load 10, and past its 120 s limit at load 12-17
+    'tests/graph/test_conflict.py',
 )
 ALONE_SCOPE = 'alone'
 
