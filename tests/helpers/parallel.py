@@ -13,7 +13,7 @@ the workers must not share is decided here, in one table:
   (:class:`AloneLock`).  They run one after the other on one worker, so the other
   worker waits once, not once per test.
 
-Without xdist (``-p no:xdist``, ``-n 0``) nothing here is used.
+With ``-n 0`` (one process, as ``--pdb`` needs) nothing here is used.
 """
 from __future__ import annotations
 
