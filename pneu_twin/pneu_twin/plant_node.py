@@ -59,6 +59,15 @@ from pneu_twin.plant_parameters import (DEFAULT_COMMAND_TIMEOUT_S, MODES, PARAME
 from pneu_twin.plant_realtime import RealtimeScheduler
 from pneu_twin.plant_run_end import RunEndRecord
 
+# How long the plant waits for its last states to be acknowledged [s].  A run that ended
+# by its duration waits long: a recorder's reader that dropped samples under load gets
+# them again only at the writer's next heartbeat (every 3 s by Fast DDS's default), and a
+# 2 s wait lost the last 2 s of a lock-step demo bag once (A 1,961 states, B none).
+# After a stop signal the user is waiting, and the stop watchdog's 4 s run.
+FLUSH_DONE_S = 30.0
+FLUSH_STOPPED_S = 1.5
+
+
 class PlantNode(Node):
     """See the module docstring."""
 
@@ -237,14 +246,19 @@ class PlantNode(Node):
         be acknowledged, after a stop signal too (leaving at once takes with it what a
         lagging recorder has not received: a bag ending early, no gap to count)."""
         if self.conflict is None and (self.done.done() or stopped):
-            self.flush(1.5 if stopped else 2.0)
+            self.flush(FLUSH_STOPPED_S if stopped else FLUSH_DONE_S)
         self.run_end.publish(self)     # after the flush: the record follows the last states
 
-    def flush(self, timeout_s: float = 2.0) -> None:
-        """Wait until the state readers acknowledged, ``timeout_s`` [s] at most in all."""
+    def flush(self, timeout_s: float = FLUSH_DONE_S) -> bool:
+        """Wait until the state readers acknowledged, ``timeout_s`` [s] at most in all;
+        one line if they had not (the bag's tail check then shows what is missing)."""
         deadline = time.monotonic() + timeout_s
-        for pub in self._state_pubs.values():
-            pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
+        acked = [pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
+                 for pub in self._state_pubs.values()]
+        if not all(acked):
+            self.get_logger().warning(f'the last states were not acknowledged by every reader '
+                                      f'within {timeout_s:g} s: a recording may miss its tail')
+        return all(acked)
 
 
 def main(args=None) -> int:
