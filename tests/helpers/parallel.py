@@ -41,6 +41,9 @@ ALONE: tuple[str, ...] = (
     # a real-time graph and a plant started by hand: 27 s alone beside two busy loops,
     # 97 s beside the other worker at load 10, and past its 120 s limit at load 12-17
     'tests/graph/test_conflict.py',
+    # every node gone within 5 s of the launcher's end: a wall-clock bound on the stop path
+    # (the plant's flush, its end-of-run record, the recorder's drain); failed once at load 10-12
+    'tests/graph/test_orphans.py',
 )
 ALONE_SCOPE = 'alone'
 
