@@ -250,13 +250,17 @@ class PlantNode(Node):
         self.run_end.publish(self)     # after the flush: the record follows the last states
 
     def flush(self, timeout_s: float = FLUSH_DONE_S) -> bool:
-        """Wait until the state readers acknowledged, ``timeout_s`` [s] at most in all;
-        one line if they had not (the bag's tail check then shows what is missing)."""
+        """Wait until the readers of the states and ``/clock`` acknowledged, ``timeout_s``
+        [s] at most in all; one line if not (the bag's tail check shows what is missing)."""
         deadline = time.monotonic() + timeout_s
+        pubs = list(self._state_pubs.values())
+        if self._clock_pub is not None:
+            pubs.append(self._clock_pub)
         acked = [pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
-                 for pub in self._state_pubs.values()]
+                 for pub in pubs]
         if not all(acked):
-            self.get_logger().warning(f'the last states were not acknowledged by every reader '
+            self.get_logger().warning(f'the last states or /clock ticks were not acknowledged '
+                                      f'by every reader '
                                       f'within {timeout_s:g} s: a recording may miss its tail')
         return all(acked)
 
