@@ -54,7 +54,13 @@ def test_demo_runs_the_graph_records_and_analyses(tmp_path):
     from mcap_ros2.reader import read_ros2_messages
     states = [m for m in read_ros2_messages(str(tmp_path / 'demo-step.mcap'),
                                             topics=[STATE_A_TOPIC])]
-    assert len(states) == 5001
+    # state 0 is republished until both controllers have answered it (lock-step start-up,
+    # plant_lockstep.STARTUP_REPUBLISH_S), so under load the bag can hold it more than once:
+    # the run's states are the distinct stamps, and only state 0 may repeat
+    stamps = [(m.ros_msg.header.stamp.sec, m.ros_msg.header.stamp.nanosec) for m in states]
+    assert len(set(stamps)) == 5001
+    assert all(s == stamps[0] for s in stamps[:len(stamps) - 5000])
+    assert stamps[len(stamps) - 5000:] == sorted(set(stamps))[1:]
     core = simulate(load_params('paper'), StepScenario(setpoint_m=0.1, duration_s=5.0))
     assert states[-1].ros_msg.position == core.states[-1, 0]
     figures = json.loads((tmp_path / 'demo-step.json').read_text())
