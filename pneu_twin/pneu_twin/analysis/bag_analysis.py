@@ -44,11 +44,7 @@ class _Feed:
     def setpoint_data(self, topic: str) -> TopicData | None:
         """Every sample of a setpoint topic fed so far, in one (None: none)."""
         parts = self.setpoints[topic]
-        if not parts:
-            return None
-        return TopicData(parts[0].msgtype, np.concatenate([p.log_time_ns for p in parts]),
-                         {k: np.concatenate([p.columns[k] for p in parts])
-                          for k in parts[0].columns})
+        return TopicData.joined(parts) if parts else None
 
     def __call__(self, topic: str, data: TopicData) -> None:
         if len(data):

@@ -77,13 +77,6 @@ def bag_files(path: str | os.PathLike[str]) -> list[Path]:
         raise BagError(f'{bag}: a folder without .mcap files')
     return files
 
-def _merge(parts: list[TopicData]) -> TopicData:
-    if len(parts) == 1:
-        return parts[0]
-    return TopicData(parts[0].msgtype, np.concatenate([p.log_time_ns for p in parts]),
-                     {name: np.concatenate([p.columns[name] for p in parts])
-                      for name in parts[0].columns})
-
 
 def read_topics(path: str | os.PathLike[str],
                 topics: Collection[str] | None = None) -> BagContents:
@@ -137,7 +130,7 @@ def _read_bag(path: str | os.PathLike[str], topics: Collection[str] | None,
             data = accumulator.result()
             if len(data):
                 parts.setdefault(topic, []).append(data)
-    decoded = {topic: _merge(datas) for topic, datas in parts.items()}
+    decoded = {topic: TopicData.joined(datas) for topic, datas in parts.items()}
     # Losses are known only when every file says them.
     losses = (merge_recordings(recordings)   # type: ignore[arg-type]
               if recordings and all(r is not None for r in recordings) else None)

@@ -8,6 +8,7 @@ only the decoded columns (or gives each batch to a sink and keeps nothing).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from collections.abc import Sequence
 from typing import Callable
 
 import numpy as np
@@ -38,6 +39,18 @@ class TopicData:
 
     def __len__(self) -> int:
         return len(self.log_time_ns)
+
+    @staticmethod
+    def joined(parts: Sequence[TopicData]) -> TopicData:
+        """One topic's batches (or files) in one, in their order.
+
+        :param parts: at least one, all of one type with the same columns.
+        """
+        if len(parts) == 1:
+            return parts[0]
+        return TopicData(parts[0].msgtype, np.concatenate([p.log_time_ns for p in parts]),
+                         {name: np.concatenate([p.columns[name] for p in parts])
+                          for name in parts[0].columns})
 
 
 class _GrowingColumns:
