@@ -18,7 +18,6 @@ from collections.abc import Collection
 from dataclasses import dataclass, field
 from pathlib import Path
 
-
 from .errors import BagError
 from .file_decoder import SkippedChunk
 from .mcap_file import read_file
