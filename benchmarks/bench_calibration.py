@@ -8,13 +8,18 @@ parameters and budget: 8 starts, 2 refined, 15 evaluations, 9-point profiles) in
 under a third of the time of the old settings, with the same answer.  Both run in
 this run, one after the other, on the same model:
 
-- ``baseline``: the old local stage (a new Jacobian at every accepted point, every
-  one of the ``--refine`` best starts refined) in this process, serially;
+- ``baseline``: the calibration as it was before issue 12: the old local stage (a new
+  Jacobian at every accepted point, every one of the ``--refine`` best starts
+  refined) in this process, serially, each run's settling time taken by the whole
+  run analysis (``PNEU_SETTLING_PATH=analysis``, :mod:`pneu_twin.calibration.settling`);
 - ``fast``: ``pneu calibrate``'s defaults now: ``jacobian_reuse`` 0.5,
-  ``refine_within`` 1.5 and the batches split over ``--jobs`` forked processes.
+  ``refine_within`` 1.5, the batches split over ``--jobs`` forked processes, the
+  settling time of X alone, the standard errors' Jacobian simulated in the profiles'
+  batch.
 
-Printed: each fit's wall time, simulations and load average, the ratio beside the
-aim (>= 3x), and how close the answers are, against a tolerance taken from Table IV
+Printed: each fit's wall time, CPU time, simulations and load average, the
+simulations and wall time of each stage (starts, local fits, profiles, summary), the
+ratio beside the aim (>= 3x), and how close the answers are, against a tolerance taken from Table IV
 itself: its settling times are printed to 0.1 s, so their rounding alone is an error
 of RMS 0.1/sqrt(12) = 0.029 s; two fits whose RMS differ by less than a tenth of that
 (0.0029 s) and whose parameters differ by less than a tenth of their standard error
@@ -34,6 +39,7 @@ from pathlib import Path
 
 from pneu_twin.calibration import (FitOptions, calibrate, resolve_free,
                                    table_reference_from_csv)
+from pneu_twin.calibration.settling import BASELINE_ENV
 from pneu_twin.calibration.sim_pool import available_cpus
 from pneu_twin.engine.executors import InProcessExecutor, dask_executor
 from pneu_twin.model.params import load_params
@@ -71,6 +77,8 @@ def timed_fit(name, reference, base, free, options, executor, jobs):
     print(f'{name}: {result.simulations} simulations in {wall:.1f} s wall, {cpu:.1f} s CPU '
           f'(this process and its pool; {jobs} job(s)); load average {load:.1f} '
           f'before, {os.getloadavg()[0]:.1f} after; RMS {result.rms:.6f} s', flush=True)
+    for stage in result.stages:
+        print(f'  {stage.name:9s} {stage.simulations:4d} simulations {stage.wall_time_s:6.1f} s wall')
     return result, wall, cpu
 
 
@@ -117,8 +125,12 @@ def main(argv: list[str] | None = None) -> int:
     reference = table_reference_from_csv(paper_table_iv_path())
     free = resolve_free(args.free, base)
     budget = dict(starts=args.starts, refine=args.refine, max_nfev=args.max_nfev)
-    baseline, wall_old, cpu_old = timed_fit('baseline', reference, base, free, FitOptions(**budget),
-                                   InProcessExecutor(), 1)
+    os.environ[BASELINE_ENV] = 'analysis'       # the old residual path, for the baseline only
+    try:
+        baseline, wall_old, cpu_old = timed_fit('baseline', reference, base, free,
+                                                FitOptions(**budget), InProcessExecutor(), 1)
+    finally:
+        os.environ.pop(BASELINE_ENV, None)
     fast_options = FitOptions(**budget, jacobian_reuse=0.5, refine_within=1.5)
     result, wall, cpu = timed_fit('fast', reference, base, free, fast_options,
                              InProcessExecutor(), args.jobs)

@@ -3,7 +3,8 @@
 The fit (:func:`.fit.calibrate`) hands the engine two kinds of job:
 
 - :func:`evaluate_points`: the residual vectors of a chunk of points (the starts of
-  the global stage, the points of a Jacobian, the grid of the profiles), about one
+  the global stage, the points of a Jacobian, the grid of the profiles with the
+  Jacobian at their centre), about one
   task's worth of runs (:data:`~pneu_twin.engine.tasks.DEFAULT_BATCH_SIZE`) each;
 - :func:`local_fit`: one ``least_squares`` fit from one start, on its own
   :class:`~.residuals.Evaluator` seeded with the points the client already knows.
@@ -113,27 +114,18 @@ class EngineEvaluator(Evaluator):
     def _args(self) -> tuple[Any, ...]:
         return (self.reference, self.base, self.free)
 
-    def many(self, us: Sequence[Sequence[float]]) -> list[np.ndarray]:
-        """As :meth:`Evaluator.many`, the new points simulated in chunks on the executor."""
-        keys = [np.asarray(u, dtype=np.float64).tobytes() for u in us]
-        todo, queued = [], set()
-        for k, key in enumerate(keys):
-            if key not in self._cache and key not in queued:
-                todo.append(np.asarray(us[k], dtype=np.float64))
-                queued.add(key)
-        if todo:
-            # In this process with a simulation pool open, one job of every point lets
-            # the pool balance the whole batch over its processes (same answers).
-            step = len(todo) if pool_is_open() else self.points_per_job
-            chunks = [todo[i:i + step] for i in range(0, len(todo), step)]
-            jobs = make_jobs([(f'points {i * step}-{i * step + len(chunk) - 1}', evaluate_points,
-                               (*self._args(), [u.tolist() for u in chunk]), None)
-                              for i, chunk in enumerate(chunks)])
-            for chunk, answer in zip(chunks, run_jobs(jobs, self.executor)):
-                for u, r in zip(chunk, answer):
-                    self.seed(u, np.asarray(r, dtype=np.float64), simulated=True)
-            self.batches += 1
-        return [self._cache[key] for key in keys]
+    def _simulate(self, points_u: list[np.ndarray]) -> list[np.ndarray]:
+        """The new points of :meth:`Evaluator.many`, simulated in chunks on the executor
+        (answers in point order)."""
+        # In this process with a simulation pool open, one job of every point lets
+        # the pool balance the whole batch over its processes (same answers).
+        step = len(points_u) if pool_is_open() else self.points_per_job
+        chunks = [points_u[i:i + step] for i in range(0, len(points_u), step)]
+        jobs = make_jobs([(f'points {i * step}-{i * step + len(chunk) - 1}', evaluate_points,
+                           (*self._args(), [u.tolist() for u in chunk]), None)
+                          for i, chunk in enumerate(chunks)])
+        return [np.asarray(r, dtype=np.float64)
+                for answer in run_jobs(jobs, self.executor) for r in answer]
 
     def local_fits(self, starts_u: Sequence[np.ndarray], step: float, max_nfev: int,
                    jacobian_reuse: float = 0.0) -> list[dict[str, Any]]:

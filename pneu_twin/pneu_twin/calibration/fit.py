@@ -40,7 +40,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -48,21 +48,17 @@ from scipy.stats import qmc
 
 from ..model.params import PlantParams
 from .engine_jobs import EngineEvaluator
-from .free import FreeParameter, apply_values
+from .fit_result import CalibrationResult, StageClock, StartResult
+from .fit_summary import profiles_around, summarise
+from .free import FreeParameter
 from .reference_data import Reference
-from .residuals import Evaluator, residuals_of, simulate_points
 from .sim_pool import simulation_pool
-from .fit_result import CalibrationResult, ItemResidual, ParameterEstimate, Profile, StartResult
 
-# J^T J with a larger condition number (unit coordinates) is treated as singular.
-SINGULAR_CONDITION = 1e10
 # Finite-difference step in unit coordinates, per reference kind: a settling time is
 # piecewise constant, so the step must span several plateaus (5 % of the bounds);
 # a trajectory changes with any parameter change, only stick-slip makes it rough at
 # small scales, so 1 % follows it more closely.
 DEFAULT_DIFF_STEP = {'table': 0.05, 'steps': 0.01}
-# Per-item residuals are listed in full up to this many (a table row has one).
-LIST_RESIDUALS_UP_TO = 10
 
 
 @dataclass(frozen=True)
@@ -120,23 +116,6 @@ def _latin_hypercube(n_dim: int, count: int, seed: int) -> np.ndarray:
     return engine.random(count)
 
 
-def _covariance(jac_x: np.ndarray, s2: float | None) -> tuple[np.ndarray | None, float]:
-    """(cov or None, condition number of J^T J in the given coordinates)."""
-    jtj = jac_x.T @ jac_x
-    if jtj.size == 0:
-        return None, math.inf
-    singular = np.linalg.svd(jtj, compute_uv=False)
-    condition = math.inf if singular[-1] <= 0 else float(singular[0] / singular[-1])
-    if s2 is None or condition > SINGULAR_CONDITION:
-        return None, condition
-    return np.linalg.inv(jtj) * s2, condition
-
-
-def _profile_interval(grid_u: np.ndarray, ssr: np.ndarray, threshold: float) -> tuple[float, float]:
-    inside = grid_u[ssr <= threshold]
-    return (float(inside.min()), float(inside.max())) if len(inside) else (math.nan, math.nan)
-
-
 def calibrate(reference: Reference, base: PlantParams, free: Sequence[FreeParameter],
               options: FitOptions = FitOptions(), executor: Any = None,
               jobs: int = 1) -> CalibrationResult:
@@ -166,9 +145,11 @@ def calibrate(reference: Reference, base: PlantParams, free: Sequence[FreeParame
 def _calibrate(reference: Reference, base: PlantParams, free: Sequence[FreeParameter],
                options: FitOptions, executor: Any) -> CalibrationResult:
     began = time.perf_counter()
+    stages = StageClock()
     free = tuple(free)
     n = len(free)
     evaluate = EngineEvaluator(reference, base, free, executor)
+    stages.start('starts', evaluate.simulations)
     u0 = np.array([p.to_unit(p.start) for p in free])
 
     # 1. global stage: every start at once, in chunks of points (engine jobs)
@@ -180,6 +161,7 @@ def _calibrate(reference: Reference, base: PlantParams, free: Sequence[FreeParam
         DEFAULT_DIFF_STEP[reference.kind]
 
     def local_fits(starts_u: list[np.ndarray]) -> None:
+        stages.start('local', evaluate.simulations)
         for answer in evaluate.local_fits(starts_u, step, options.max_nfev,
                                           options.jacobian_reuse):
             local.append(StartResult(tuple(answer['start']), answer['start_rms'],
@@ -199,101 +181,13 @@ def _calibrate(reference: Reference, base: PlantParams, free: Sequence[FreeParam
     for round_ in range(3):
         best_u = np.array(evaluate.best_u)
         best_cost = evaluate.best_cost
-        profiles_u = _profiles(evaluate, best_u, options.profile_points)
+        stages.start('profiles', evaluate.simulations)
+        profiles_u = profiles_around(evaluate, best_u, options.profile_points, step)
         if evaluate.best_cost >= best_cost or round_ == 2:
             break
         if options.refine > 0:
             local_fits([np.array(evaluate.best_u)])
-    return _summarise(reference, base, free, evaluate, best_u, start_rms, local, profiles_u,
-                      options, step, began)
+    return summarise(reference, base, free, evaluate, best_u, start_rms, local, profiles_u,
+                     options.undetermined_fraction, step, began, stages)
 
 
-def _profiles(evaluate: Evaluator, best_u: np.ndarray,
-              points: int) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(grid in unit coordinates, SSR) per parameter, all simulated in one batch."""
-    if points <= 0:
-        return []
-    grids, batch = [], []
-    for j in range(len(best_u)):
-        grid = np.unique(np.append(np.linspace(0.0, 1.0, points), best_u[j]))
-        grids.append(grid)
-        for value in grid:
-            u = best_u.copy()
-            u[j] = value
-            batch.append(u)
-    residuals = evaluate.many(batch)
-    out, k = [], 0
-    for grid in grids:
-        ssr = np.array([float(r @ r) for r in residuals[k:k + len(grid)]])
-        out.append((grid, ssr))
-        k += len(grid)
-    return out
-
-
-def _summarise(reference: Reference, base: PlantParams, free: tuple[FreeParameter, ...],
-               evaluate: Evaluator, best_u: np.ndarray, start_rms: float,
-               local: list[StartResult], profiles_u: list[tuple[np.ndarray, np.ndarray]],
-               options: FitOptions, step: float, began: float) -> CalibrationResult:
-    n = len(free)
-    r_best = evaluate(best_u)
-    m = len(r_best)
-    ssr = float(r_best @ r_best)
-    s2 = ssr / (m - n) if m > n else None
-    jac_u = evaluate.jacobian(best_u, step)
-    active = np.linalg.norm(jac_u, axis=0) > 0.0
-    # Conditioning is judged in unit coordinates (physical units differ by 10^10 between
-    # a conductance and a force); cov_x = D cov_u D with D = diag(dx/du), the same as
-    # (J_x^T J_x)^-1 s^2 for J_x = J_u D^-1.
-    cov_u, _ = _covariance(jac_u[:, active], s2)
-    _, condition = _covariance(jac_u, s2)
-    std = np.full(n, math.nan)
-    if cov_u is not None:
-        scale = np.array([p.dvalue_du(u) for p, u in zip(free, best_u)])[active]
-        std[active] = np.sqrt(np.maximum(np.diag(cov_u), 0.0)) * np.abs(scale)
-    cov = cov_u
-
-    values = evaluate.values(best_u)
-    # the threshold of the profile interval: SSR within one residual variance of the best
-    threshold = ssr + (s2 if s2 is not None else ssr / max(m, 1))
-    estimates, profiles = [], []
-    for j, p in enumerate(free):
-        interval = None
-        reasons = []
-        if profiles_u:
-            grid, prof_ssr = profiles_u[j]
-            profiles.append(Profile(p.name, tuple(p.from_unit(g) for g in grid),
-                                    tuple(math.sqrt(s / m) for s in prof_ssr)))
-            lo_u, hi_u = _profile_interval(grid, prof_ssr, threshold)
-            if math.isfinite(lo_u):
-                interval = (p.from_unit(lo_u), p.from_unit(hi_u))
-                if hi_u - lo_u >= options.undetermined_fraction:
-                    reasons.append(f'profile within one s^2 of the best over '
-                                   f'{100 * (hi_u - lo_u):.0f} % of the bounds')
-            if np.ptp(prof_ssr) == 0.0:
-                reasons.append('the residuals do not change across the bounds')
-        if not active[j]:
-            reasons.append(f'no change of the residuals for a {100 * step:g} % step')
-        elif cov is None and s2 is not None:
-            reasons.append(f'J^T J singular (condition {condition:.1e})')
-        if math.isfinite(std[j]) and std[j] > 0.5 * (p.high - p.low):
-            reasons.append('standard error wider than half the bounds')
-        estimates.append(ParameterEstimate(
-            p.name, p.unit, p.start, values[j], p.low, p.high,
-            float(std[j]) if math.isfinite(std[j]) else None, interval,
-            determined=not reasons, reason='; '.join(reasons)))
-
-    fitted = replace(apply_values(base, free, values), name='calibrated')
-    best_results = simulate_points(reference, base, free, [values])[0]
-    items = []
-    for item, result, r in zip(reference.items, best_results,
-                               residuals_of(reference, best_results)):
-        items.append(ItemResidual(item.label, _rms(r),
-                                  tuple(float(x) for x in r) if len(r) <= LIST_RESIDUALS_UP_TO
-                                  else (), item.observation.summary(result)))
-    return CalibrationResult(
-        reference=reference.name, kind=reference.kind, unit=reference.unit,
-        parameters=tuple(estimates), rms=_rms(r_best), start_rms=start_rms, items=tuple(items),
-        residual_count=m, residual_variance=s2, jtj_condition=condition,
-        starts=tuple(local), profiles=tuple(profiles),
-        simulations=evaluate.simulations + len(reference.items),
-        wall_time_s=time.perf_counter() - began, fitted_params=fitted)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -121,6 +122,52 @@ class StartResult:
 
 
 @dataclass(frozen=True)
+class Stage:
+    """Where a fit's simulations and time went: one stage (``starts``, ``local``,
+    ``profiles``, ``summary``; a stage repeated, as a polish after a profile, adds up).
+
+    :param name: the stage.
+    :param simulations: closed-loop runs it simulated.
+    :param wall_time_s: its wall time [s].
+    """
+
+    name: str
+    simulations: int
+    wall_time_s: float
+
+
+class StageClock:
+    """Times the stages of one fit, run one after another (:class:`Stage`)."""
+
+    def __init__(self) -> None:
+        self._order: list[str] = []
+        self._figures: dict[str, list[float]] = {}
+        self._open: tuple[str, int, float] | None = None
+
+    def start(self, name: str, simulations: int) -> None:
+        """End the open stage (at ``simulations`` runs so far) and open ``name``."""
+        self._close(simulations)
+        self._open = (name, simulations, time.perf_counter())
+
+    def _close(self, simulations: int) -> None:
+        if self._open is None:
+            return
+        name, at, began = self._open
+        if name not in self._figures:
+            self._order.append(name)
+            self._figures[name] = [0, 0.0]
+        self._figures[name][0] += simulations - at
+        self._figures[name][1] += time.perf_counter() - began
+        self._open = None
+
+    def finish(self, simulations: int) -> tuple[Stage, ...]:
+        """End the open stage; every stage's figures, in the order they first ran."""
+        self._close(simulations)
+        return tuple(Stage(name, int(self._figures[name][0]), self._figures[name][1])
+                     for name in self._order)
+
+
+@dataclass(frozen=True)
 class CalibrationResult:
     """Everything a calibration found.
 
@@ -139,6 +186,8 @@ class CalibrationResult:
     :param simulations: closed-loop runs simulated.
     :param wall_time_s: wall time of the whole calibration [s].
     :param fitted_params: the base parameters with the fitted values.
+    :param stages: the simulations and wall time of each stage of the fit (a
+        benchmark's figures; not part of :meth:`to_dict`, which stays the answer).
     """
 
     reference: str
@@ -156,6 +205,7 @@ class CalibrationResult:
     simulations: int
     wall_time_s: float
     fitted_params: PlantParams
+    stages: tuple[Stage, ...] = ()
 
     @property
     def undetermined(self) -> list[str]:

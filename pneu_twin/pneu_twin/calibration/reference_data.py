@@ -25,9 +25,10 @@ from typing import Protocol
 import numpy as np
 
 from ..analysis.step import DEFAULT_BAND, DEFAULT_HOLD_FRACTION
-from ..model.closed_loop import SimulationResult, StepScenario, settling_time_s
+from ..model.closed_loop import SimulationResult, StepScenario
 from ..run import Run
 from .free import CalibrationError
+from .settling import total_settling_time_s
 
 # Trajectories are compared every 10 ms: a 1 kHz bag has ~10x more samples than the
 # step's dynamics (tens of ms and slower) need; fewer residuals keep the Jacobian small.
@@ -69,7 +70,7 @@ class SettlingTimeObservation:
 
     def simulated(self, result: SimulationResult) -> float:
         """The twin's settling time [s], the run's duration when it does not settle."""
-        value = settling_time_s(result, self.band)
+        value = total_settling_time_s(result, self.band)
         return result.scenario.duration_s if value is None else value
 
     def residuals(self, result: SimulationResult) -> np.ndarray:
@@ -79,7 +80,7 @@ class SettlingTimeObservation:
         out: dict[str, float | None] = {
             'observed_settling_time_s': float(np.mean(self.settling_times_s))}
         if result is not None:
-            out['simulated_settling_time_s'] = settling_time_s(result, self.band)
+            out['simulated_settling_time_s'] = total_settling_time_s(result, self.band)
         return out
 
 

@@ -118,6 +118,8 @@ class Evaluator:
         self.simulations = 0
         self.batches = 0
         self._cache: dict[bytes, np.ndarray] = {}
+        # simulated, not yet asked for (:meth:`many`'s ahead), and just simulated
+        self._ahead: dict[bytes, np.ndarray] = {}
         self.evaluated: list[tuple[np.ndarray, np.ndarray]] = []
         self.best_u: np.ndarray | None = None
         self.best_cost = np.inf
@@ -126,18 +128,41 @@ class Evaluator:
         """Unit coordinates -> values in the parameters' units."""
         return [p.from_unit(x) for p, x in zip(self.free, u)]
 
-    def many(self, us: Sequence[Sequence[float]]) -> list[np.ndarray]:
-        """Stacked residual vectors of many points, simulated in one batch per scenario."""
+    def many(self, us: Sequence[Sequence[float]],
+             ahead: Sequence[Sequence[float]] = ()) -> list[np.ndarray]:
+        """Stacked residual vectors of many points, simulated in one batch per scenario.
+
+        :param ahead: points to simulate in the same batch, ahead of need: their
+            residuals are kept aside, counted in :attr:`simulations` now, and taken
+            (cached, listed, weighed as the best) only when a later call asks for them,
+            so the fit goes exactly as if they were simulated then.
+        """
         keys = [np.asarray(u, dtype=np.float64).tobytes() for u in us]
-        todo = [k for k, key in enumerate(keys) if key not in self._cache]
-        if todo:
-            residuals = point_residuals(self.reference, self.base, self.free,
-                                        [self.values(us[k]) for k in todo])
-            self.simulations += len(todo) * len(self.reference.items)
+        todo: dict[bytes, np.ndarray] = {}
+        for key, u in zip(keys, us):
+            if key not in self._cache and key not in self._ahead and key not in todo:
+                todo[key] = np.asarray(u, dtype=np.float64)
+        later: dict[bytes, np.ndarray] = {}
+        for u in ahead:
+            key = np.asarray(u, dtype=np.float64).tobytes()
+            if key not in self._cache and key not in self._ahead and key not in todo:
+                later[key] = np.asarray(u, dtype=np.float64)
+        points = [*todo.values(), *later.values()]
+        if points:
+            residuals = self._simulate(points)
+            self.simulations += len(points) * len(self.reference.items)
             self.batches += 1
-            for k, r in zip(todo, residuals):
-                self.seed(us[k], r)
+            for key, r in zip([*todo, *later], residuals):
+                self._ahead[key] = r
+        for key, u in zip(keys, us):
+            if key in self._ahead:
+                self.seed(u, self._ahead.pop(key))
         return [self._cache[key] for key in keys]
+
+    def _simulate(self, points_u: list[np.ndarray]) -> list[np.ndarray]:
+        """Residual vectors of new points (unit coordinates), one batch."""
+        return point_residuals(self.reference, self.base, self.free,
+                               [self.values(u) for u in points_u])
 
     def seed(self, u: Sequence[float], r: np.ndarray, simulated: bool = False) -> None:
         """Take the residuals ``r`` of point ``u`` (simulated here or elsewhere): cache
@@ -166,13 +191,20 @@ class Evaluator:
         """Forward-difference Jacobian d r / d u with a step of ``step`` unit coordinates
         (stepping inward at an upper bound), all points in one batch."""
         u = np.asarray(u, dtype=np.float64)
-        points, steps = [], []
-        for j in range(len(u)):
-            h = step if u[j] + step <= 1.0 else -step
-            shifted = u.copy()
-            shifted[j] += h
-            points.append(shifted)
-            steps.append(h)
+        points, steps = jacobian_points(u, step)
         r0, *shifted_r = self.many([u, *points])
         return np.column_stack([(r - r0) / h for r, h in zip(shifted_r, steps)]) \
             if points else np.zeros((len(r0), 0))
+
+
+def jacobian_points(u: np.ndarray, step: float) -> tuple[list[np.ndarray], list[float]]:
+    """The shifted points of :meth:`Evaluator.jacobian` at ``u`` and their steps: ``u``
+    plus ``step`` in one coordinate each, minus ``step`` where that would pass 1."""
+    points, steps = [], []
+    for j in range(len(u)):
+        h = step if u[j] + step <= 1.0 else -step
+        shifted = np.array(u, dtype=np.float64)
+        shifted[j] += h
+        points.append(shifted)
+        steps.append(h)
+    return points, steps
