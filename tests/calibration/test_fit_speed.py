@@ -94,6 +94,11 @@ def test_economies_give_the_same_fit_with_fewer_simulations(smooth_base, table):
     new = calibrate(table, smooth_base, free,
                     FitOptions(**budget, jacobian_reuse=0.5, refine_within=1.5), jobs=2)
     assert new.simulations < old.simulations, (new.simulations, old.simulations)
+    for fit in (old, new):      # every simulation is in one stage, in the order they ran
+        assert [s.name for s in fit.stages] == ['starts', 'local', 'profiles', 'summary']
+        assert sum(s.simulations for s in fit.stages) == fit.simulations
+        assert fit.stages[0].simulations == 6 * len(table.items)
+        assert 0.0 < sum(s.wall_time_s for s in fit.stages) <= fit.wall_time_s
     # the rounding of a 10 ms table alone is an RMS error of 0.01/sqrt(12) = 2.9 ms
     assert abs(new.rms - old.rms) <= 0.1 * 0.01 / np.sqrt(12.0), (new.rms, old.rms)
     for p, q in zip(old.parameters, new.parameters):
