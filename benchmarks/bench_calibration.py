@@ -1,29 +1,36 @@
 """Calibration benchmark: the 3-parameter fit to the paper's Table IV, old settings against new.
 
     python benchmarks/bench_calibration.py [--free NAME ...] [--starts N] [--json OUT]
-                                           [--jobs N] [--engines in-process workers-2 ...]
+                                           [--jobs N] [--min-trial-step F]
+                                           [--engines workers-2 ...]
 
 The issue's aim: a 3-parameter calibration (``pneu calibrate``'s default free
 parameters and budget: 8 starts, 2 refined, 15 evaluations, 9-point profiles) in
-under a third of the time of the old settings, with the same answer.  Both run in
+under a third of the time of the old settings, with the same answer.  All run in
 this run, one after the other, on the same model:
 
 - ``baseline``: the calibration as it was before issue 12: the old local stage (a new
   Jacobian at every accepted point, every one of the ``--refine`` best starts
   refined) in this process, serially, each run's settling time taken by the whole
   run analysis (``PNEU_SETTLING_PATH=analysis``, :mod:`pneu_twin.calibration.settling`);
-- ``fast``: ``pneu calibrate``'s defaults now: ``jacobian_reuse`` 0.5,
-  ``refine_within`` 1.5, the batches split over ``--jobs`` forked processes, the
-  settling time of X alone, the standard errors' Jacobian simulated in the profiles'
-  batch.
+- ``fast``: ``pneu calibrate``'s defaults: ``jacobian_reuse`` 0.5, ``refine_within``
+  1.5, the batches split over ``--jobs`` forked processes, the settling time of X
+  alone, the standard errors' Jacobian simulated in the profiles' batch; the
+  baseline's answer to the bit;
+- ``stop`` (with ``--min-trial-step F`` > 0): ``fast`` whose local fits also end at a
+  trial step under F of the finite-difference step (``pneu calibrate
+  --min-trial-step F``, off by default): fewer runs, not the baseline's bits, an
+  answer to hold against the tolerance below.
 
 Printed: each fit's wall time, CPU time, simulations and load average, the
 simulations and wall time of each stage (starts, local fits, profiles, summary), the
 ratio beside the aim (>= 3x), and how close the answers are, against a tolerance taken from Table IV
 itself: its settling times are printed to 0.1 s, so their rounding alone is an error
 of RMS 0.1/sqrt(12) = 0.029 s; two fits whose RMS differ by less than a tenth of that
-(0.0029 s) and whose parameters differ by less than a tenth of their standard error
-are the same answer.  ``--engines`` adds the old engine comparison (the fast
+(0.0029 s), whose parameters differ by less than a tenth of their standard error, whose
+standard errors differ by less than a tenth of their own uncertainty (a fraction
+1/sqrt(2 (m - n)): 2.9 % for 9 trials and 3 parameters) and whose twins draw the same
+Taguchi conclusions (ranking by Delta, optimal levels) are the same answer.  ``--engines`` adds the old engine comparison (the fast
 settings on a local Dask cluster), and the Taguchi conclusions of the fitted twin
 (ranking by Delta, optimal levels) are compared with Table IV's.
 """
@@ -35,12 +42,14 @@ import math
 import os
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from pneu_twin.calibration import (FitOptions, calibrate, resolve_free,
                                    table_reference_from_csv)
 from pneu_twin.calibration.settling import BASELINE_ENV
 from pneu_twin.calibration.sim_pool import available_cpus
+from pneu_twin.commands.calibrate import DEFAULT_MIN_TRIAL_STEP
 from pneu_twin.engine.executors import InProcessExecutor, dask_executor
 from pneu_twin.model.params import load_params
 from pneu_twin.study.table_csv import paper_table_iv_path
@@ -88,16 +97,39 @@ def _cpu_s() -> float:
     return t.user + t.system + t.children_user + t.children_system
 
 
-def compare(old, new) -> tuple[bool, str]:
-    """Same answer within the Table IV tolerance (module docs)? And the figures."""
+def compare(old, new, levels) -> tuple[bool, str]:
+    """Same answer within the Table IV tolerance (module docs)? And the figures.
+
+    :param levels: the table's size levels (for the twin's Taguchi conclusions).
+    """
     d_rms = abs(new.rms - old.rms)
     lines, same = [f'RMS {old.rms:.6f} -> {new.rms:.6f} s (|diff| {d_rms:.2e} s, '
                    f'tolerance {RMS_TOLERANCE_S:.4f} s)'], d_rms <= RMS_TOLERANCE_S
+    # a standard error from m residuals and n parameters is itself uncertain by a
+    # fraction 1/sqrt(2 (m - n)) (29 % for Table IV's 9 trials and 3 parameters)
+    se_fraction = STD_FRACTION / math.sqrt(2.0 * max(old.residual_count - len(old.parameters), 1))
     for p, q in zip(old.parameters, new.parameters):
         allowed = STD_FRACTION * (p.std_error if p.std_error is not None else p.high - p.low)
         same &= abs(q.value - p.value) <= allowed
+        se_line = ''
+        if p.std_error is not None and q.std_error is not None:
+            d_se = abs(q.std_error / p.std_error - 1.0)
+            same &= d_se <= se_fraction
+            se_line = (f'; standard error {p.std_error:.4g} -> {q.std_error:.4g} '
+                       f'({100 * d_se:.2f} %, tolerance {100 * se_fraction:.1f} %)')
+        else:
+            same &= p.std_error == q.std_error
         lines.append(f'{p.name}: {p.value:.6g} -> {q.value:.6g} {p.unit} '
-                     f'(|diff| {abs(q.value - p.value):.2e}, tolerance {allowed:.3g})')
+                     f'(|diff| {abs(q.value - p.value):.2e}, tolerance {allowed:.3g}){se_line}')
+    old_t = [i.figures.get('simulated_settling_time_s') for i in old.items]
+    new_t = [i.figures.get('simulated_settling_time_s') for i in new.items]
+    if None not in old_t and None not in new_t and levels:
+        a, b = conclusions(levels, old_t), conclusions(levels, new_t)
+        agree = a['sn_rank'] == b['sn_rank'] and a['optimal_levels'] == b['optimal_levels']
+        same &= agree
+        lines.append(f'twin\'s Taguchi conclusions: rank {a["sn_rank"]} -> {b["sn_rank"]}, '
+                     f'optimum {a["optimal_levels"]} -> {b["optimal_levels"]}: '
+                     f'{"the same" if agree else "DIFFERENT"}')
     residuals_same = [i.residuals for i in old.items] == [i.residuals for i in new.items]
     old_d, new_d = old.to_dict(), new.to_dict()
     bitwise = [k for k in old_d if k not in ('wall_time_s', 'starts', 'simulations')
@@ -105,6 +137,17 @@ def compare(old, new) -> tuple[bool, str]:
     lines.append(f'per-trial residuals {"identical" if residuals_same else "differ"}; '
                  f'identical fields: {", ".join(bitwise)}')
     return same, '\n  '.join(lines)
+
+
+def report(name: str, baseline, result, ratio: float, cpu_ratio: float, levels) -> bool:
+    """Print ``result`` against the baseline: ratios beside the aim, the answers' gap."""
+    same, figures = compare(baseline, result, levels)
+    print(f'{name}: speed-up {ratio:.2f}x in wall time (aim >= {AIM_RATIO:g}x: '
+          f'{"met" if ratio >= AIM_RATIO else "NOT met"}); {cpu_ratio:.2f}x less CPU, '
+          f'{baseline.simulations / result.simulations:.2f}x fewer simulations; '
+          f'same answer within the Table IV tolerance: {"yes" if same else "NO"}\n  {figures}',
+          flush=True)
+    return same
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -117,6 +160,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--jobs', type=int, default=available_cpus())
     parser.add_argument('--json', type=Path, default=None)
     parser.add_argument('--out', type=Path, default=None, help='write the fitted preset YAML')
+    parser.add_argument('--min-trial-step', type=float, default=0.0,
+                        help='also run fast with this min_trial_step (> 0; default: no)')
     parser.add_argument('--engines', nargs='*', default=[],
                         help='also run the fast settings on these engines (workers-N)')
     args = parser.parse_args(argv)
@@ -124,6 +169,7 @@ def main(argv: list[str] | None = None) -> int:
     base = load_params(args.params)
     reference = table_reference_from_csv(paper_table_iv_path())
     free = resolve_free(args.free, base)
+    levels = [item.levels for item in reference.items]
     budget = dict(starts=args.starts, refine=args.refine, max_nfev=args.max_nfev)
     os.environ[BASELINE_ENV] = 'analysis'       # the old residual path, for the baseline only
     try:
@@ -131,15 +177,18 @@ def main(argv: list[str] | None = None) -> int:
                                                 FitOptions(**budget), InProcessExecutor(), 1)
     finally:
         os.environ.pop(BASELINE_ENV, None)
-    fast_options = FitOptions(**budget, jacobian_reuse=0.5, refine_within=1.5)
+    fast_options = FitOptions(**budget, jacobian_reuse=0.5, refine_within=1.5,
+                              min_trial_step=DEFAULT_MIN_TRIAL_STEP)
     result, wall, cpu = timed_fit('fast', reference, base, free, fast_options,
-                             InProcessExecutor(), args.jobs)
+                                  InProcessExecutor(), args.jobs)
     ratio = wall_old / wall
-    same, figures = compare(baseline, result)
-    print(f'speed-up {ratio:.2f}x in wall time (aim >= {AIM_RATIO:g}x: '
-          f'{"met" if ratio >= AIM_RATIO else "NOT met"}); {cpu_old / cpu:.2f}x less CPU, '
-          f'{baseline.simulations / result.simulations:.2f}x fewer simulations; '
-          f'same answer within the Table IV tolerance: {"yes" if same else "NO"}\n  {figures}')
+    same = report('fast', baseline, result, ratio, cpu_old / cpu, levels)
+    if args.min_trial_step > 0.0:
+        stop, wall_stop, cpu_stop = timed_fit(
+            'stop', reference, base, free, replace(fast_options,
+                                                   min_trial_step=args.min_trial_step),
+            InProcessExecutor(), args.jobs)
+        report('stop', baseline, stop, wall_old / wall_stop, cpu_old / cpu_stop, levels)
     for name in args.engines:
         if not (name.startswith('workers-') and name[8:].isdigit()):
             raise SystemExit(f'--engines {name!r}: use workers-N')
@@ -150,7 +199,6 @@ def main(argv: list[str] | None = None) -> int:
         print(f'{name}: {wall / other_wall:.2f}x the speed of fast in-process; fit '
               f'{"identical" if identical else "DIFFERENT"}')
 
-    levels = [item.levels for item in reference.items]
     paper = conclusions(levels, [item.observation.settling_times_s[0]
                                  for item in reference.items])
     simulated = [i.figures.get('simulated_settling_time_s') for i in result.items]
@@ -174,6 +222,9 @@ def main(argv: list[str] | None = None) -> int:
         args.json.write_text(json.dumps({'fit': result.to_dict(), 'baseline': baseline.to_dict(),
                                          'wall_time_s': wall, 'baseline_wall_time_s': wall_old,
                                          'ratio': ratio, 'cpu_ratio': cpu_old / cpu,
+                                         'stages': {name: [st.__dict__ for st in fit.stages]
+                                                    for name, fit in (('baseline', baseline),
+                                                                      ('fast', result))},
                                          'same_answer': same,
                                          'paper': paper, 'twin': twin}, indent=2))
     if args.out:

@@ -107,6 +107,30 @@ def test_economies_give_the_same_fit_with_fewer_simulations(smooth_base, table):
     assert len(new.starts) <= len(old.starts)
 
 
+def test_min_trial_step_ends_a_local_fit_at_its_last_accepted_point(smooth_base, table):
+    """A trial under the resolution is not simulated: the fit ends where it stood, on
+    the path of the full fit, with fewer runs (off by default: on this smooth table it
+    also ends fits that small steps were still improving)."""
+    from pneu_twin.calibration.engine_jobs import local_fit
+    free = resolve_free(['friction.coulomb_n', 'control.gain_v_per_m'], smooth_base,
+                        {'control.gain_v_per_m': (5.0, 40.0)})
+    start = [0.1, 0.7]
+    full = local_fit(table, smooth_base, free, start, 0.05, 15, [], 0.5)
+    cut = local_fit(table, smooth_base, free, start, 0.05, 15, [], 0.5, min_trial_step=0.1)
+    assert cut['simulations'] < full['simulations'], (cut['simulations'], full['simulations'])
+    # every point it simulated is a point of the full fit's path, in the same order
+    full_path = [u for u, _ in full['evaluated']]
+    assert [u for u, _ in cut['evaluated']] == full_path[:len(cut['evaluated'])]
+    # it ends at an evaluated point (the last accepted), reported with its own RMS
+    ends = {tuple(round(x, 12) for x in u) for u, _ in cut['evaluated']}
+    units = tuple(round(p.to_unit(v), 12) for p, v in zip(free, cut['end']))
+    assert units in ends
+    r_end = dict((tuple(round(x, 12) for x in u), r) for u, r in cut['evaluated'])[units]
+    assert cut['end_rms'] == pytest.approx(float(np.sqrt(np.mean(np.square(r_end)))), rel=1e-12)
+    with pytest.raises(ValueError, match=r'min_trial_step = 1 is outside \[0, 1\)'):
+        FitOptions(min_trial_step=1)
+
+
 def test_refine_within_one_refines_only_the_best_start(smooth_base, table):
     free = resolve_free(['control.gain_v_per_m'], smooth_base)
     result = calibrate(table, smooth_base, free,
@@ -123,6 +147,7 @@ def test_refine_within_one_refines_only_the_best_start(smooth_base, table):
     ('--jobs', '0', '--jobs 0 is outside the allowed range: >= 1'),
     ('--jacobian-reuse', '1.5', '--jacobian-reuse 1.5 is outside the allowed range [0, 1]'),
     ('--refine-within', 'nan', '--refine-within nan is outside the allowed range: >= 1'),
+    ('--min-trial-step', '1', '--min-trial-step 1.0 is outside the allowed range [0, 1)'),
 ])
 def test_bad_economy_flags_are_refused_before_any_run(tmp_path, flag, value, needle):
     """In-process (the subprocess path of a UsageError, one line and exit 2, is what

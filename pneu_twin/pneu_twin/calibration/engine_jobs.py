@@ -58,18 +58,25 @@ class _Jacobian:
         self.evaluate, self.step, self.reuse = evaluate, step, reuse
         self.at: np.ndarray | None = None
         self.jac: np.ndarray | None = None
+        # least_squares asks for the Jacobian at its start and at every accepted point
+        self.accepted: np.ndarray | None = None
 
     def __call__(self, u: np.ndarray) -> np.ndarray:
+        self.accepted = np.array(u, dtype=np.float64)
         if self.jac is None or self.at is None or \
                 np.max(np.abs(u - self.at)) >= self.reuse * self.step:
             self.at, self.jac = np.array(u, dtype=np.float64), self.evaluate.jacobian(u, self.step)
         return self.jac.copy()
 
 
+class _TrialTooSmall(Exception):
+    """A local fit's trial step is below its resolution (``min_trial_step``)."""
+
+
 def local_fit(reference: Reference, base: PlantParams, free: Sequence[FreeParameter],
               u_start: Sequence[float], step: float, max_nfev: int,
               known: Sequence[tuple[Sequence[float], Sequence[float]]],
-              jacobian_reuse: float = 0.0) -> dict[str, Any]:
+              jacobian_reuse: float = 0.0, min_trial_step: float = 0.0) -> dict[str, Any]:
     """``least_squares`` from ``u_start`` (the method of :mod:`.fit`).
 
     :param u_start: start in unit coordinates (moved 1e-9 inside the bounds).
@@ -78,6 +85,9 @@ def local_fit(reference: Reference, base: PlantParams, free: Sequence[FreeParame
     :param known: (point, residuals) pairs already evaluated, seeding the cache.
     :param jacobian_reuse: keep the last Jacobian while the point moved less than this
         fraction of ``step`` (0: a new one at every accepted point).
+    :param min_trial_step: end the fit, at its last accepted point, when it proposes a
+        trial that moves every coordinate by less than this fraction of ``step`` (0:
+        never; ``least_squares`` then ends by its own tolerances).
     :returns: the start and end (values and RMS), the evaluations it used, and every
         point it simulated with its residuals, in evaluation order.
     """
@@ -86,11 +96,24 @@ def local_fit(reference: Reference, base: PlantParams, free: Sequence[FreeParame
         evaluate.seed(u, np.asarray(r, dtype=np.float64))
     seen = len(evaluate.evaluated)
     u0 = np.clip(np.asarray(u_start, dtype=np.float64), 1e-9, 1.0 - 1e-9)
-    fit = least_squares(evaluate, u0, jac=_Jacobian(evaluate, step, jacobian_reuse),
-                        bounds=(0.0, 1.0), method='trf', x_scale=1.0,
-                        xtol=1e-3, ftol=1e-4, gtol=1e-8, max_nfev=max_nfev)
+    jacobian = _Jacobian(evaluate, step, jacobian_reuse)
+    smallest = min_trial_step * step
+
+    def residuals(u: np.ndarray) -> np.ndarray:
+        if jacobian.accepted is not None and np.max(np.abs(u - jacobian.accepted)) < smallest:
+            raise _TrialTooSmall
+        return evaluate(u)
+
+    try:
+        fit = least_squares(residuals, u0, jac=jacobian,
+                            bounds=(0.0, 1.0), method='trf', x_scale=1.0,
+                            xtol=1e-3, ftol=1e-4, gtol=1e-8, max_nfev=max_nfev)
+        end_u, end_r = fit.x, fit.fun
+    except _TrialTooSmall:
+        end_u = jacobian.accepted
+        end_r = evaluate(end_u)
     return {'start': evaluate.values(u0), 'start_rms': _rms(evaluate(u0)),
-            'end': evaluate.values(fit.x), 'end_rms': _rms(fit.fun),
+            'end': evaluate.values(end_u), 'end_rms': _rms(end_r),
             'evaluations': evaluate.simulations // len(reference.items),
             'simulations': evaluate.simulations,
             'evaluated': [[u.tolist(), r.tolist()] for u, r in evaluate.evaluated[seen:]]}
@@ -128,7 +151,8 @@ class EngineEvaluator(Evaluator):
                 for answer in run_jobs(jobs, self.executor) for r in answer]
 
     def local_fits(self, starts_u: Sequence[np.ndarray], step: float, max_nfev: int,
-                   jacobian_reuse: float = 0.0) -> list[dict[str, Any]]:
+                   jacobian_reuse: float = 0.0,
+                   min_trial_step: float = 0.0) -> list[dict[str, Any]]:
         """Local fits from each start, one job each, all at once; merged in start order.
 
         Each fit's evaluator is seeded with the points known now, so the answer does
@@ -137,7 +161,7 @@ class EngineEvaluator(Evaluator):
         known = [[u.tolist(), r.tolist()] for u, r in self.evaluated]
         jobs = make_jobs([(f'local fit {i + 1}', local_fit,
                            (*self._args(), np.asarray(u).tolist(), step, max_nfev, known,
-                            jacobian_reuse), None)
+                            jacobian_reuse, min_trial_step), None)
                           for i, u in enumerate(starts_u)])
         answers = run_jobs(jobs, self.executor)
         for answer in answers:

@@ -79,6 +79,9 @@ class FitOptions:
         (0: a new Jacobian at every accepted point, as before).
     :param refine_within: refine only the starts whose RMS is at most this factor
         times the best start's, >= 1 (None: the ``refine`` best, whatever their RMS).
+    :param min_trial_step: a local fit ends at its last accepted point when it proposes
+        a trial moving every coordinate by less than this fraction of ``diff_step``,
+        in [0, 1) (0: never, ``least_squares``' own tolerances end it).
     """
 
     starts: int = 8
@@ -90,6 +93,7 @@ class FitOptions:
     seed: int = 0
     jacobian_reuse: float = 0.0
     refine_within: float | None = None
+    min_trial_step: float = 0.0
 
     def __post_init__(self) -> None:
         if self.starts < 1 or self.refine < 0 or self.max_nfev < 1:
@@ -98,6 +102,8 @@ class FitOptions:
             raise ValueError(f'diff_step = {self.diff_step!r} is outside (0, 0.5]')
         if not 0.0 <= self.jacobian_reuse <= 1.0:
             raise ValueError(f'jacobian_reuse = {self.jacobian_reuse!r} is outside [0, 1]')
+        if not 0.0 <= self.min_trial_step < 1.0:
+            raise ValueError(f'min_trial_step = {self.min_trial_step!r} is outside [0, 1)')
         if self.refine_within is not None and not self.refine_within >= 1.0:
             raise ValueError(f'refine_within = {self.refine_within!r} must be >= 1')
 
@@ -163,7 +169,7 @@ def _calibrate(reference: Reference, base: PlantParams, free: Sequence[FreeParam
     def local_fits(starts_u: list[np.ndarray]) -> None:
         stages.start('local', evaluate.simulations)
         for answer in evaluate.local_fits(starts_u, step, options.max_nfev,
-                                          options.jacobian_reuse):
+                                          options.jacobian_reuse, options.min_trial_step):
             local.append(StartResult(tuple(answer['start']), answer['start_rms'],
                                      tuple(answer['end']), answer['end_rms'],
                                      answer['evaluations']))

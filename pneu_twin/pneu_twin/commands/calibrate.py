@@ -25,6 +25,9 @@ from .engine_options import add_engine_arguments, make_executor
 from .output import check_output_file
 
 DEFAULT_FREE = ('friction.breakaway_n', 'friction.coulomb_n', 'control.gain_v_per_m')
+# Off: on Table IV, 0.1 saves 15 % of the runs within the benchmark's tolerance, but on
+# a smoother residual it ends fits that small steps were still improving.
+DEFAULT_MIN_TRIAL_STEP = 0.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -49,6 +52,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--refine-within', type=float, default=1.5, metavar='F',
                         help='refine only starts whose RMS is at most F times the best '
                              'start\'s, >= 1 (default 1.5; inf = the --refine best)')
+    parser.add_argument('--min-trial-step', type=float, default=DEFAULT_MIN_TRIAL_STEP,
+                        metavar='F',
+                        help='end a local fit at its last accepted point when its next trial '
+                             'moves every parameter by less than F of the finite-difference '
+                             f'step, in [0, 1) (default {DEFAULT_MIN_TRIAL_STEP:g}; 0 = never)')
     parser.add_argument('--profile-points', type=int, default=9,
                         help='grid points of each 1-D profile (default 9, 0 = none)')
     parser.add_argument('--setpoint', type=float, default=0.1,
@@ -118,6 +126,9 @@ def run(args: argparse.Namespace) -> int:
     if not args.refine_within >= 1.0:
         raise UsageError(f'--refine-within {args.refine_within!r} is outside the allowed '
                          'range: >= 1')
+    if not 0.0 <= args.min_trial_step < 1.0:
+        raise UsageError(f'--min-trial-step {args.min_trial_step!r} is outside the allowed '
+                         'range [0, 1)')
     if args.jobs is not None and args.jobs < 1:
         raise UsageError(f'--jobs {args.jobs!r} is outside the allowed range: >= 1')
     check_output_file(args.out, '--out')    # before a fit of minutes, not after it
@@ -129,7 +140,8 @@ def run(args: argparse.Namespace) -> int:
         options = FitOptions(starts=args.starts, refine=args.refine, max_nfev=args.max_nfev,
                              profile_points=args.profile_points, seed=args.seed,
                              jacobian_reuse=args.jacobian_reuse,
-                             refine_within=args.refine_within)
+                             refine_within=args.refine_within,
+                             min_trial_step=args.min_trial_step)
     except (CalibrationError, ParameterError) as error:
         raise UsageError(str(error)) from None
     except ValueError as error:   # a setpoint the sizes cannot reach, from the batch
