@@ -1,7 +1,7 @@
 """Calibration benchmark: the 3-parameter fit to the paper's Table IV, old settings against new.
 
     python benchmarks/bench_calibration.py [--free NAME ...] [--starts N] [--json OUT]
-                                           [--jobs N] [--min-trial-step F]
+                                           [--jobs N] [--pairs N] [--min-trial-step F]
                                            [--engines workers-2 ...]
 
 The issue's aim: a 3-parameter calibration (``pneu calibrate``'s default free
@@ -24,7 +24,8 @@ this run, one after the other, on the same model:
 
 Printed: each fit's wall time, CPU time, simulations and load average, the
 simulations and wall time of each stage (starts, local fits, profiles, summary), the
-ratio beside the aim (>= 3x), and how close the answers are, against a tolerance taken from Table IV
+ratio beside the aim (>= 3x; with ``--pairs N`` each pair's and their median, the
+pairs in alternating order), and how close the answers are, against a tolerance taken from Table IV
 itself: its settling times are printed to 0.1 s, so their rounding alone is an error
 of RMS 0.1/sqrt(12) = 0.029 s; two fits whose RMS differ by less than a tenth of that
 (0.0029 s), whose parameters differ by less than a tenth of their standard error, whose
@@ -40,6 +41,7 @@ import argparse
 import json
 import math
 import os
+import statistics
 import sys
 import time
 from dataclasses import replace
@@ -160,6 +162,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--jobs', type=int, default=available_cpus())
     parser.add_argument('--json', type=Path, default=None)
     parser.add_argument('--out', type=Path, default=None, help='write the fitted preset YAML')
+    parser.add_argument('--pairs', type=int, default=1,
+                        help='baseline/fast pairs, in alternating order (default 1)')
     parser.add_argument('--min-trial-step', type=float, default=0.0,
                         help='also run fast with this min_trial_step (> 0; default: no)')
     parser.add_argument('--engines', nargs='*', default=[],
@@ -171,18 +175,44 @@ def main(argv: list[str] | None = None) -> int:
     free = resolve_free(args.free, base)
     levels = [item.levels for item in reference.items]
     budget = dict(starts=args.starts, refine=args.refine, max_nfev=args.max_nfev)
-    os.environ[BASELINE_ENV] = 'analysis'       # the old residual path, for the baseline only
-    try:
-        baseline, wall_old, cpu_old = timed_fit('baseline', reference, base, free,
-                                                FitOptions(**budget), InProcessExecutor(), 1)
-    finally:
-        os.environ.pop(BASELINE_ENV, None)
     fast_options = FitOptions(**budget, jacobian_reuse=0.5, refine_within=1.5,
                               min_trial_step=DEFAULT_MIN_TRIAL_STEP)
-    result, wall, cpu = timed_fit('fast', reference, base, free, fast_options,
-                                  InProcessExecutor(), args.jobs)
+
+    def run_baseline():
+        os.environ[BASELINE_ENV] = 'analysis'   # the old residual path, for the baseline only
+        try:
+            return timed_fit('baseline', reference, base, free, FitOptions(**budget),
+                             InProcessExecutor(), 1)
+        finally:
+            os.environ.pop(BASELINE_ENV, None)
+
+    def run_fast():
+        return timed_fit('fast', reference, base, free, fast_options, InProcessExecutor(),
+                         args.jobs)
+
+    baseline, wall_old, cpu_old = run_baseline()
+    result, wall, cpu = run_fast()
     ratio = wall_old / wall
     same = report('fast', baseline, result, ratio, cpu_old / cpu, levels)
+    # More pairs in alternating order (fast first, then baseline first, ...), so that a
+    # load that changes during the run does not favour whichever fit comes second.
+    ratios, cpu_ratios = [ratio], [cpu_old / cpu]
+    for pair in range(1, args.pairs):
+        first, second = (run_fast, run_baseline) if pair % 2 else (run_baseline, run_fast)
+        runs = {}
+        for run in (first, second):
+            runs[run] = run()
+        (old_fit, w_old, c_old), (new_fit, w_new, c_new) = runs[run_baseline], runs[run_fast]
+        assert old_fit.to_dict() | {'wall_time_s': 0} == baseline.to_dict() | {'wall_time_s': 0}
+        assert new_fit.to_dict() | {'wall_time_s': 0} == result.to_dict() | {'wall_time_s': 0}
+        ratios.append(w_old / w_new)
+        cpu_ratios.append(c_old / c_new)
+    if args.pairs > 1:
+        median = statistics.median(ratios)
+        print(f'fast over {args.pairs} pairs (alternating order; the same fits each time): '
+              f'wall speed-up {", ".join(f"{r:.2f}" for r in ratios)}x, median {median:.2f}x '
+              f'(aim >= {AIM_RATIO:g}x: {"met" if median >= AIM_RATIO else "NOT met"}); CPU '
+              f'{", ".join(f"{r:.2f}" for r in cpu_ratios)}x less', flush=True)
     if args.min_trial_step > 0.0:
         stop, wall_stop, cpu_stop = timed_fit(
             'stop', reference, base, free, replace(fast_options,
@@ -222,6 +252,7 @@ def main(argv: list[str] | None = None) -> int:
         args.json.write_text(json.dumps({'fit': result.to_dict(), 'baseline': baseline.to_dict(),
                                          'wall_time_s': wall, 'baseline_wall_time_s': wall_old,
                                          'ratio': ratio, 'cpu_ratio': cpu_old / cpu,
+                                         'pair_ratios': ratios, 'pair_cpu_ratios': cpu_ratios,
                                          'stages': {name: [st.__dict__ for st in fit.stages]
                                                     for name, fit in (('baseline', baseline),
                                                                       ('fast', result))},

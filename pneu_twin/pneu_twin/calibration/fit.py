@@ -23,6 +23,11 @@ hop or an overshoot crosses the band edge.  So:
    fraction of it sees nearly the same window), and a start is refined only when
    its RMS is within ``refine_within`` times the best start's (a local fit here
    gains 0.2-13 % of its start's RMS, never the factor a far worse start needs).
+   A third, off by default: ``min_trial_step`` ends a local fit at its last accepted
+   point when its next trial moves every coordinate by less than that fraction of the
+   step (on Table IV, 0.1 saves 15 % of the runs within the benchmark's tolerance
+   with 3 friction/gain parameters, not with the valve's conductance free, and on a
+   smooth residual it stops fits that small steps were still improving).
 3. The answer is the best point **ever evaluated** (a search on plateaus can pass a
    better point than where it stops).
 
