@@ -21,12 +21,15 @@ The protocol, one JSON object per line:
   description>, "domain_id": id, "log": path, "append": bool}``.
 - stdout: :data:`READY` once warm, then after each graph ``REPLY {"seq": n,
   "status": s}`` with the child's exit status (128 + N for a child killed by signal N).
+- End of stdin: exit 0 at once (``os._exit`` after flushing: this process holds nothing
+  to clean up between graphs, and the interpreter's own teardown of rclpy, numba and
+  the rest took about 0.8 s of the study's end, each worker in turn).
 
 Stopping: a stop signal to this process while a child runs is passed on to the
 child (in a process group of its own, so it gets each signal once), whose graph then
 stops cleanly (its bag is closed complete); this process waits for it, replies, and
 exits with its status.  A signal while idle ends this process
-at once (status 130, 129 for SIGHUP).  End of stdin: exit 0.  A child whose worker
+at once (status 130, 129 for SIGHUP).  A child whose worker
 died gets SIGTERM from the kernel (parent-death signal), as a node whose launcher died.
 """
 from __future__ import annotations
@@ -159,5 +162,12 @@ def main() -> int:
     return 0
 
 
+def _exit_now(status: int) -> None:
+    """End this process without the interpreter's teardown (see the module docstring)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
+
+
 if __name__ == '__main__':
-    sys.exit(main())
+    _exit_now(main())

@@ -57,7 +57,7 @@ from pneu_twin.plant_lockstep import LockstepScheduler
 from pneu_twin.plant_parameters import (DEFAULT_COMMAND_TIMEOUT_S, MODES, PARAMETERS,  # noqa: F401
                                         REALTIME_VALVE_DEPTH, plant_params)
 from pneu_twin.plant_realtime import RealtimeScheduler
-from pneu_twin.plant_run_end import RunEndRecord
+from pneu_twin.plant_run_end import RunEndRecord, wait_acked
 
 # How long the plant waits for its last states to be acknowledged [s].  A run that ended
 # by its duration waits long: a recorder's reader that dropped samples under load gets
@@ -252,17 +252,15 @@ class PlantNode(Node):
     def flush(self, timeout_s: float = FLUSH_DONE_S) -> bool:
         """Wait until the readers of the states and ``/clock`` acknowledged, ``timeout_s``
         [s] at most in all; one line if not (the bag's tail check shows what is missing)."""
-        deadline = time.monotonic() + timeout_s
         pubs = list(self._state_pubs.values())
         if self._clock_pub is not None:
             pubs.append(self._clock_pub)
-        acked = [pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
-                 for pub in pubs]
-        if not all(acked):
+        acked = wait_acked(pubs, timeout_s)
+        if not acked:
             self.get_logger().warning(f'the last states or /clock ticks were not acknowledged '
                                       f'by every reader '
                                       f'within {timeout_s:g} s: a recording may miss its tail')
-        return all(acked)
+        return acked
 
 
 def main(args=None) -> int:

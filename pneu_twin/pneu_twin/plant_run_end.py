@@ -18,9 +18,15 @@ recorder must not get it).  Publishing it ends the plant's stepping (its schedul
 stopped, its ``done`` set), so no state follows it.  The publisher waits (bounded)
 until the record is acknowledged: a plant process exits right after, and its latched
 sample goes with it.
+
+:func:`wait_acked` is the plant's one bounded wait for acknowledgements: of this
+record here, of the last states and ``/clock`` ticks in the plant's ``flush``.  Each
+caller keeps its bound and the reason for it beside its constant.
 """
 from __future__ import annotations
 
+import time
+from collections.abc import Sequence
 from typing import Any
 
 from rclpy.duration import Duration
@@ -32,8 +38,29 @@ from pneu_interfaces.msg import RunEnd
 
 # How long the plant waits for the record's acknowledgement [s]: after its duration
 # (nothing else to do), and after a stop signal, whose 4 s watchdog also covers this.
+# The record is one small sample published after the flush of the states, so readers
+# that acknowledged those are caught up: 2 s is ample, and the wait ends at the ack.
 ACK_TIMEOUT_DONE_S = 2.0
 ACK_TIMEOUT_STOPPED_S = 1.0
+
+
+def wait_acked(publishers: Sequence[Any], timeout_s: float) -> bool:
+    """Wait until every matched reader of each of ``publishers`` acknowledged all their
+    samples, ``timeout_s`` [s] at most for all of them together; True if they all did.
+
+    Ends as soon as the last reader has acknowledged (rmw's ``wait_for_all_acked``
+    blocks on the acknowledgement, it does not poll); a publisher without readers
+    counts as acknowledged.
+
+    :param publishers: rclpy publishers (reliable: best-effort ones return at once).
+    :param timeout_s: the bound of the whole wait [s], >= 0.
+    """
+    deadline = time.monotonic() + timeout_s
+    acked = True
+    for publisher in publishers:   # each gets what is left of the common deadline
+        left_s = max(0.0, deadline - time.monotonic())
+        acked = publisher.wait_for_all_acked(Duration(seconds=left_s)) and acked
+    return acked
 
 
 class RunEndRecord:
@@ -89,5 +116,4 @@ class RunEndRecord:
         node.scheduler.stop()
         node.finish()
         self._publisher.publish(self.message(node, by_duration))
-        timeout_s = ACK_TIMEOUT_DONE_S if by_duration else ACK_TIMEOUT_STOPPED_S
-        self._publisher.wait_for_all_acked(Duration(seconds=timeout_s))
+        wait_acked([self._publisher], ACK_TIMEOUT_DONE_S if by_duration else ACK_TIMEOUT_STOPPED_S)

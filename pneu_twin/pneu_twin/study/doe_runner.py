@@ -144,7 +144,8 @@ def _attempt(paths: Mapping[str, Path], plan: TrialPlan, scenario: StepScenario,
 def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario, jobs: int = 1,
                on_progress: Callable[[Progress], None] | None = None,
                composed: bool = True, pool: WorkerPool | None = None,
-               per_trial_process: bool = False) -> list[TrialResult]:
+               per_trial_process: bool = False,
+               after_trial: Callable[[TrialResult], None] | None = None) -> list[TrialResult]:
     """Run ``plans`` with up to ``jobs`` graphs at once; results in plan order.
 
     :param folder: the study folder (must exist).
@@ -156,6 +157,9 @@ def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario,
         runs); None: a pool of ``jobs`` workers for these trials, closed at the end.
     :param per_trial_process: a composed graph in a child process of its own per
         trial instead of a worker (the path before issue 12; the benchmark's baseline).
+    :param after_trial: called in the job's thread with each trial that ran and
+        succeeded, before the job takes its next trial (the study's per-trial work,
+        overlapping the other jobs' graphs); what it raises is ignored.
     """
     if jobs < 1:
         raise ValueError(f'jobs = {jobs!r} must be >= 1')
@@ -191,6 +195,11 @@ def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario,
 
     def work(index: int) -> None:
         result = run_trial(folder, plans[index], scenario, composed, cancel, pool)
+        if after_trial is not None and result.ok and not result.resumed:
+            try:
+                after_trial(result)
+            except Exception:   # noqa: BLE001  the caller does that work again later
+                pass
         with lock:
             results[index] = result
             if result.wall_s > 0:

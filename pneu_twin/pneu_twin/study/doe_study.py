@@ -196,16 +196,24 @@ def _run_study(config: StudyConfig, base, plans: list[TrialPlan],
     warm = threading.Thread(target=_import_the_analysis, args=(base,), name='doe-imports',
                             daemon=True)
     warm.start()
+    params_by_key = {plan.key: plan.params for plan in plans}
+    compared: dict[str, OfflineComparison] = {}
+
+    def compare_now(trial: TrialResult) -> None:
+        # each trial's offline comparison as soon as its bag is in, while the other job's
+        # graph runs (0.1 s of CPU per trial), not all after the last graph
+        (compared[trial.key],) = compare_with_offline(config.out, [trial], params_by_key,
+                                                      config.scenario)
+
     trials = run_trials(config.out, plans, config.scenario, config.jobs, on_progress,
                         composed=config.composed, pool=pool,
-                        per_trial_process=config.per_trial_process)
+                        per_trial_process=config.per_trial_process, after_trial=compare_now)
     warm.join()
     from .taguchi import analyse_taguchi
 
     failures = [f'{t.key}: {t.error}' for t in trials if not t.ok]
     notes = [f'{t.key} did not settle within {config.scenario.duration_s:g} s: its response is '
              f'censored at the run duration (a lower bound)' for t in trials if t.ok and not t.settled]
-    params_by_key = {plan.key: plan.params for plan in plans}
     numbers = sorted(t.number for t in trials if t.ok and t.number is not None)
     complete = numbers == list(range(1, 10))
     analysis = confirmation = factorial = None
@@ -230,7 +238,7 @@ def _run_study(config: StudyConfig, base, plans: list[TrialPlan],
             f'trials {", ".join(str(n) for n in numbers) or "none"} of 9 ran'
             ) + '): no Taguchi analysis, confirmation or factorial check')
     on_stage('offline simulation of the same sizes')
-    offline = compare_with_offline(config.out, trials, params_by_key, config.scenario)
+    offline = _offline_comparisons(config, trials, params_by_key, compared)
     for comparison in offline:
         if not comparison.equal:
             failures.append(f'{comparison.key}: graph and offline simulation differ '
@@ -241,6 +249,19 @@ def _run_study(config: StudyConfig, base, plans: list[TrialPlan],
                          tuple(failures), tuple(notes))
     write_outputs(config.out, result)
     return result
+
+
+def _offline_comparisons(config: StudyConfig, trials: Sequence[TrialResult],
+                         params_by_key: dict[str, Any],
+                         compared: dict[str, OfflineComparison]) -> list[OfflineComparison]:
+    """:func:`compare_with_offline` of every successful trial, in trial order: those
+    ``compared`` already as their graphs ended, the rest (resumed trials, the
+    confirmation, a comparison that failed then) now."""
+    rest = [t for t in trials if t.ok and t.key not in compared]
+    by_key = dict(compared)
+    by_key.update((c.key, c) for c in compare_with_offline(config.out, rest, params_by_key,
+                                                           config.scenario))
+    return [by_key[t.key] for t in trials if t.ok]
 
 
 def write_outputs(folder: Path, result: StudyResult) -> None:

@@ -117,6 +117,12 @@ class GraphWorker:
     def close(self) -> None:
         """End an idle worker by closing its input (one still warming up is stopped at
         once), then make sure it is gone."""
+        self.end_input()
+        self.join()
+
+    def end_input(self) -> None:
+        """Tell an idle worker to end (close its input) without waiting for it; one
+        still warming up is stopped at once."""
         if not self.ready:
             self.stop()
             return
@@ -126,6 +132,10 @@ class GraphWorker:
                 stdin.close()
             except BrokenPipeError:
                 pass
+
+    def join(self) -> None:
+        """Wait (at most :data:`CLOSE_WAIT_S`) for a worker told to end, then make sure
+        it is gone."""
         try:
             self._process.proc.wait(CLOSE_WAIT_S)
         except Exception:     # subprocess.TimeoutExpired: the supervisor stops it
@@ -187,12 +197,15 @@ class WorkerPool:
             worker.stop()
 
     def close(self) -> None:
-        """End every worker (idle ones by closing their input)."""
+        """End every worker (idle ones by closing their input), all told first and
+        then waited for, so they end together."""
         with self._lock:
             self._closed = True
             workers, self._all = self._all, []
         for worker in workers:
-            worker.close()
+            worker.end_input()
+        for worker in workers:
+            worker.join()
 
     def __enter__(self) -> WorkerPool:
         return self
