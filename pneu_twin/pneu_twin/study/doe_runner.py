@@ -158,8 +158,8 @@ def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario,
     :param per_trial_process: a composed graph in a child process of its own per
         trial instead of a worker (the path before issue 12; the benchmark's baseline).
     :param after_trial: called in the job's thread with each trial that ran and
-        succeeded, before the job takes its next trial (the study's per-trial work,
-        overlapping the other jobs' graphs); what it raises is ignored.
+        succeeded, before the job takes its next trial (so it should be quick: hand
+        the work to a thread of its own); what it raises is ignored.
     """
     if jobs < 1:
         raise ValueError(f'jobs = {jobs!r} must be >= 1')

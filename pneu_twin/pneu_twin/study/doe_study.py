@@ -11,6 +11,7 @@ import csv
 import json
 import threading
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -199,15 +200,18 @@ def _run_study(config: StudyConfig, base, plans: list[TrialPlan],
     params_by_key = {plan.key: plan.params for plan in plans}
     compared: dict[str, OfflineComparison] = {}
 
-    def compare_now(trial: TrialResult) -> None:
-        # each trial's offline comparison as soon as its bag is in, while the other job's
-        # graph runs (0.1 s of CPU per trial), not all after the last graph
+    def compare(trial: TrialResult) -> None:
         (compared[trial.key],) = compare_with_offline(config.out, [trial], params_by_key,
                                                       config.scenario)
 
-    trials = run_trials(config.out, plans, config.scenario, config.jobs, on_progress,
-                        composed=config.composed, pool=pool,
-                        per_trial_process=config.per_trial_process, after_trial=compare_now)
+    # each trial's offline comparison as soon as its bag is in, on a thread of its own
+    # (the job goes on to its next graph), while the graphs run in other processes: not
+    # all of them after the last graph (0.9 s)
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix='doe-offline') as offline_work:
+        trials = run_trials(config.out, plans, config.scenario, config.jobs, on_progress,
+                            composed=config.composed, pool=pool,
+                            per_trial_process=config.per_trial_process,
+                            after_trial=lambda trial: offline_work.submit(compare, trial))
     warm.join()
     from .taguchi import analyse_taguchi
 
