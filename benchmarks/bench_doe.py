@@ -2,7 +2,8 @@
 one run so that the ratios compare like with like on a shared machine:
 
 - ``workers``: composed graphs in long-lived warm workers (the default since issue
-  12), with 1 and 2 jobs;
+  12), with 1 and 2 jobs; ``workers-2-no-overlap``: the same, each worker taking one
+  trial at a time (``--no-overlap``: no start-up of the next graph while one steps);
 - ``per-trial``: composed graphs, each in a fresh child process of its own (the path
   before issue 12: ``--process-per-trial``), 2 jobs: the baseline of the aim's ratio;
 - ``processes``: one process per node (``--processes``), 2 jobs;
@@ -18,7 +19,9 @@ command's start to its exit.  The load average is printed beside every figure:
 on 2 cores shared with other work the absolute times are noisy; the ratios within
 one run are what counts.
 
-``python benchmarks/bench_doe.py [--modes workers-2,per-trial-2,...]``
+``python benchmarks/bench_doe.py [--modes workers-2,per-trial-2,...]``; a mode named
+more than once runs each time afresh (alternate modes to see the noise), and its best
+time counts.
 """
 from __future__ import annotations
 
@@ -34,6 +37,7 @@ DURATION_S = 5.0
 AIM_S = 20.0
 # name: (jobs, extra pneu doe flags)
 MODES = {'workers-1': (1, ()), 'workers-2': (2, ()),
+         'workers-2-no-overlap': (2, ('--no-overlap',)),
          'per-trial-2': (2, ('--process-per-trial',)), 'processes-2': (2, ('--processes',))}
 DEFAULT_MODES = ('workers-2', 'workers-1', 'per-trial-2', 'processes-2')
 BASELINE = 'per-trial-2'
@@ -130,15 +134,16 @@ def main() -> None:
         time_factorial()
     walls: dict[str, float] = {}
     with tempfile.TemporaryDirectory(prefix='bench-doe-') as root:
-        folders = {mode: Path(root) / mode for mode in modes}
-        for mode in modes:
+        # a mode named twice (alternated with others, to see the noise) runs afresh
+        folders = [Path(root) / f'{n}-{mode}' for n, mode in enumerate(modes)]
+        for n, mode in enumerate(modes):
             jobs, flags = MODES[mode]
             load = os.getloadavg()[0]
-            wall_s, status = time_doe(folders[mode], jobs, flags)
-            walls[mode] = wall_s
+            wall_s, status = time_doe(folders[n], jobs, flags)
+            walls[mode] = min(wall_s, walls.get(mode, wall_s))
             aim = f' (aim < {AIM_S:g} s)' if mode.startswith('workers') else ''
-            same = ('' if mode == modes[0] or status != 0 else
-                    f'; states and study figures {"identical to" if same_states(folders[modes[0]], folders[mode]) else "DIFFER from"} {modes[0]}')
+            same = ('' if n == 0 or status != 0 else
+                    f'; states and study figures {"identical to" if same_states(folders[0], folders[n]) else "DIFFER from"} {modes[0]}')
             print(f'pneu doe, 9 trials x {DURATION_S:g} s, {mode} (--jobs {jobs} '
                   f'{" ".join(flags)}): {wall_s:.1f} s wall{aim}, {wall_s / 9:.1f} s per trial'
                   f'{"" if status == 0 else f"; EXIT {status}"}{same}; load average '
@@ -153,6 +158,10 @@ def main() -> None:
                  if BASELINE in walls else '')
               + (f'; {walls["processes-2"] / walls[best]:.2f}x the speed of processes-2'
                  if 'processes-2' in walls else ''))
+    if 'workers-2-no-overlap' in walls and 'workers-2' in walls:
+        print(f'workers, 2 jobs: the next graph starting up while one steps: '
+              f'{walls["workers-2-no-overlap"] / walls["workers-2"]:.2f}x the speed of one '
+              'graph at a time per worker (best of each mode)')
     if 'workers-1' in walls and 'workers-2' in walls:
         print(f'workers: 2 jobs {walls["workers-1"] / walls["workers-2"]:.2f}x the speed of 1')
 

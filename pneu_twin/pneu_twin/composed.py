@@ -34,12 +34,21 @@ timers: it takes its raw taps from one, :mod:`pneu_twin.raw_taps`); ``'single'``
 spins them on one SingleThreadedExecutor, which rebuilds its wait set of all the
 nodes' entities for every callback (slow).
 
+A gate (``gate``, a graph worker's next trial, :mod:`pneu_twin.graph_worker`): the
+nodes are created and spun at once, the plant's discovery settle runs, but the plant
+joins the executor only once the gate is done, and at least :data:`GATE_MIN_SPIN_S`
+after the others started spinning, so the latched setpoint is through the splitter to
+the controllers before state 0 goes out, as on the ungated path, where the plant's 1 s
+settle holds state 0 back while the others spin.  ``on_stepped`` is called as soon as
+the plant's stepping has ended, before the graph winds down.
+
 There is no lifeline: killing this process kills every node with it.
 """
 from __future__ import annotations
 
 import signal
 import sys
+import time
 import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -50,6 +59,10 @@ from pneu_twin.graph_wiring import (CONTROLLER_MODULE, PLANT_MODULE, RECORDER_MO
                                     SPLITTER_MODULE, NodeSpec, stop_order)
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+# A gated graph spins without its plant at least this long [s]: the setpoint's way
+# through the splitter to the controllers (three callbacks; the ungated path spins
+# 0.1-0.4 s before the plant's discovery settle lets state 0 out).
+GATE_MIN_SPIN_S = 0.3
 
 
 @dataclass
@@ -96,7 +109,8 @@ def component(module: str) -> type:
 def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
                  setpoint_stamp_ns: int | None = None, out: IO[str] | None = sys.stdout,
                  executor: str = DEFAULT_EXECUTOR,
-                 on_started: Callable[[], None] | None = None) -> ComposedOutcome:
+                 on_started: Callable[[], None] | None = None, gate: Any = None,
+                 on_stepped: Callable[[], None] | None = None) -> ComposedOutcome:
     """Run ``specs`` as nodes of one process until the plant ends, a stop signal, a
     rival twin or a failure; then stop them in order (module docstring).
 
@@ -106,6 +120,9 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
     :param out: where the summary lines go (``[plant] ...``, ``[recorder] ...``).
     :param executor: ``'events'`` or ``'single'``.
     :param on_started: called once every node exists and the setpoint is published.
+    :param gate: anything with ``done()``: the plant joins the executor once it is
+        done (module docstring); None: at once.
+    :param on_stepped: called once the plant's stepping has ended (the spin is over).
     """
     import rclpy
     from rclpy.context import Context
@@ -136,7 +153,10 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
                 return outcome
         spinner = make_executor(executor, context)
         recorder = nodes.get('recorder')
-        for node in nodes.values():
+        plant = nodes.get('plant')
+        held = plant if gate is not None else None    # joins once the gate is done
+        spinning = [node for node in nodes.values() if node is not held]
+        for node in spinning:
             spinner.add_node(node)
         if setpoint_m is not None:
             setpoint = LatchedSetpoint(setpoint_m, node_name='pneu_launch_setpoint',
@@ -144,7 +164,6 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
             spinner.add_node(setpoint.node)
         if on_started is not None:
             on_started()
-        plant = nodes.get('plant')
         guards = [n.guard for n in nodes.values() if getattr(n, 'guard', None) is not None]
 
         def finished() -> bool:
@@ -153,10 +172,19 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
                     or (recorder is not None and recorder.writer.error is not None))
 
         try:
-            spin_executor(spinner, next(iter(nodes.values())), _Done(finished))
+            if held is not None:
+                gated_at = time.monotonic()
+                spin_executor(spinner, spinning[0], _Done(lambda: finished() or (
+                    gate.done() and time.monotonic() - gated_at >= GATE_MIN_SPIN_S)))
+                if not finished():
+                    spinner.add_node(held)
+                    spinning.append(held)
+            spin_executor(spinner, spinning[0], _Done(finished))
         except Exception as error:     # a callback raised: this graph's nodes are unsound
             outcome.errors.append(f'a node raised: {error!r}')
             traceback.print_exc()
+        if on_stepped is not None:
+            on_stepped()
         conflicts = tuple(name for name, n in nodes.items()
                           if getattr(n, 'guard', None) is not None and n.guard.conflict)
         if outcome.errors:
@@ -176,7 +204,7 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
         # the graph stops in the launcher's order: all but the recorder leave the
         # executor, so only the recorder is spun from here on
         for name in stop_order(list(nodes))[0]:
-            if nodes[name] is not recorder:
+            if nodes[name] is not recorder and nodes[name] in spinning:
                 spinner.remove_node(nodes[name])
         if setpoint is not None:
             spinner.remove_node(setpoint.node)

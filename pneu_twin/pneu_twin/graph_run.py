@@ -22,7 +22,8 @@ import json
 import os
 import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 from pneu_twin.graph_wiring import NodeSpec, stop_order
 from pneu_twin.launcher import ModuleProcess
@@ -61,7 +62,8 @@ def conflict_line(domain_id: int, who: Sequence[str]) -> str:
 
 def run_graph(specs: Sequence[NodeSpec], *, domain_id: int, setpoint_m: float | None = None,
               setpoint_stamp_ns: int | None = None, composed: bool = False,
-              executor: str | None = None) -> int:
+              executor: str | None = None, gate: Any = None,
+              on_stepped: Callable[[], None] | None = None) -> int:
     """Run ``specs`` until the plant ends (or a stop), stop them in order; the exit status.
 
     :param domain_id: the ROS_DOMAIN_ID the graph runs on (this process's), for messages.
@@ -70,9 +72,16 @@ def run_graph(specs: Sequence[NodeSpec], *, domain_id: int, setpoint_m: float | 
         None: the wall clock now.
     :param composed: every node in this process, one executor (else a process each).
     :param executor: a composed graph's executor (``'events'``, ``'single'``; None: default).
+    :param gate: composed only: anything with ``done()``; the plant steps only once it
+        is done (:func:`pneu_twin.composed.run_composed`); None: at once.
+    :param on_stepped: composed only: called once the plant's stepping has ended.
+    :raises ValueError: ``gate`` or ``on_stepped`` for a graph of processes.
     """
     if composed:
-        return _run_composed(specs, domain_id, setpoint_m, setpoint_stamp_ns, executor)
+        return _run_composed(specs, domain_id, setpoint_m, setpoint_stamp_ns, executor,
+                             gate, on_stepped)
+    if gate is not None or on_stepped is not None:
+        raise ValueError('gate and on_stepped are for a composed graph')
     return _run_processes(specs, domain_id, setpoint_m, setpoint_stamp_ns)
 
 
@@ -142,7 +151,8 @@ def _run_processes(specs: Sequence[NodeSpec], domain_id: int, setpoint_m: float 
 
 
 def _run_composed(specs: Sequence[NodeSpec], domain_id: int, setpoint_m: float | None,
-                  setpoint_stamp_ns: int | None, executor: str | None) -> int:
+                  setpoint_stamp_ns: int | None, executor: str | None, gate: Any,
+                  on_stepped: Callable[[], None] | None) -> int:
     """The same nodes in this process (:mod:`pneu_twin.composed`); the same lines and
     exit statuses as the processes."""
     from pneu_twin.composed import run_composed
@@ -154,7 +164,8 @@ def _run_composed(specs: Sequence[NodeSpec], domain_id: int, setpoint_m: float |
     started = (lambda: say(f'[launch] setpoint {setpoint_m:g} m published (latched)')) \
         if setpoint_m is not None else None
     outcome = run_composed(specs, setpoint_m=setpoint_m, setpoint_stamp_ns=setpoint_stamp_ns,
-                           executor=executor or DEFAULT_EXECUTOR, on_started=started)
+                           executor=executor or DEFAULT_EXECUTOR, on_started=started,
+                           gate=gate, on_stepped=on_stepped)
     for line in outcome.errors:
         say(f'[launch] {line}')
     if outcome.ended == 'conflict':
@@ -181,9 +192,11 @@ def host_process(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
     return ModuleProcess(HOST_NAME, 'pneu_twin.graph_run', (json.dumps(graph),))
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, *, gate: Any = None,
+         on_stepped: Callable[[], None] | None = None) -> int:
     """``python -m pneu_twin.graph_run GRAPH_JSON``: :func:`run_graph` of a
-    :func:`host_process` description, on this process's ROS_DOMAIN_ID."""
+    :func:`host_process` description, on this process's ROS_DOMAIN_ID (``gate`` and
+    ``on_stepped``: a graph worker's child, see :func:`run_graph`)."""
     (text,) = sys.argv[1:] if argv is None else argv
     graph = json.loads(text)
     domain_id = int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
@@ -191,7 +204,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     return run_graph([NodeSpec.from_dict(spec) for spec in graph['specs']],
                      domain_id=domain_id,
                      setpoint_m=graph['setpoint_m'],
-                     setpoint_stamp_ns=graph['setpoint_stamp_ns'], composed=graph['composed'])
+                     setpoint_stamp_ns=graph['setpoint_stamp_ns'], composed=graph['composed'],
+                     gate=gate, on_stepped=on_stepped)
 
 
 if __name__ == '__main__':

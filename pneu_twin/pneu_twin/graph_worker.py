@@ -21,6 +21,15 @@ The protocol, one JSON object per line:
   description>, "domain_id": id, "log": path, "append": bool}``.
 - stdout: :data:`READY` once warm, then after each graph ``REPLY {"seq": n,
   "status": s}`` with the child's exit status (128 + N for a child killed by signal N).
+- Requests may come before the last one's reply (``pneu doe`` sends a job's next trial
+  while its current one runs): one graph steps at a time, the next one's child is
+  forked at once and **gated**: it creates its nodes (so their discovery and the
+  plant's 1 s discovery settle run meanwhile) and spins them without the plant and its
+  setpoint-free start, until this process opens its gate (:data:`GO` on a pipe) when
+  the running child says its plant has ended (:data:`STEPPED` on its status pipe).  So
+  the next trial's start-up (about 1.5 s) overlaps this one's run, and this one's
+  wind-down (flush, drain, bag close, exit) overlaps the next one's stepping.  A
+  child's exit is seen as the end of its status pipe.
 - End of stdin: exit 0 at once (``os._exit`` after flushing: this process holds nothing
   to clean up between graphs, and the interpreter's own teardown of rclpy, numba and
   the rest took about 0.8 s of the study's end, each worker in turn).
@@ -36,20 +45,25 @@ from __future__ import annotations
 
 import json
 import os
+import select
 import signal
 import sys
+from dataclasses import dataclass
 
 READY = 'pneu-graph-worker: ready'
 REPLY = 'pneu-graph-worker: reply '
 STOP_EXIT = {signal.SIGINT: 130, signal.SIGTERM: 130, signal.SIGHUP: 129}
+STEPPED = b'S'   # child -> worker: my plant has ended, the next graph may step
+GO = b'G'        # worker -> gated child: step now
 
 
 class _Stops:
-    """This process's stop signals: end at once while idle; while a child runs, pass
-    the signal on to it (its clean stop) and wait for it."""
+    """This process's stop signals: end at once while idle; while children run, pass
+    the signal on to each of them (their clean stop) and wait for them."""
 
     def __init__(self) -> None:
-        self.child: int | None = None   # 0 while forking
+        self.children: set[int] = set()
+        self.forking = False
         self.seen: int | None = None
         self.pending: int | None = None    # a signal that came while forking
         for signum in STOP_EXIT:
@@ -57,18 +71,46 @@ class _Stops:
 
     def _handle(self, signum: int, _frame: object) -> None:
         self.seen = STOP_EXIT[signal.Signals(signum)]
-        if self.child is None:
+        if not self.children and not self.forking:
             raise SystemExit(self.seen)
-        if self.child == 0:
+        if self.forking:
             self.pending = signum
-        else:
-            self.forward(signum)
+        for pid in list(self.children):
+            self.forward(pid, signum)
 
-    def forward(self, signum: int) -> None:
+    @staticmethod
+    def forward(pid: int, signum: int) -> None:
         try:
-            os.kill(self.child, signum)
+            os.kill(pid, signum)
         except ProcessLookupError:
             pass
+
+
+@dataclass
+class _Child:
+    """A forked graph: its request's seq, its status pipe (read end) and, while it is
+    gated, the write end of its gate."""
+
+    pid: int
+    seq: int
+    status_fd: int
+    go_fd: int | None
+    stepped: bool = False
+
+
+class _Gate:
+    """A gated child's start (``done()``): the worker wrote :data:`GO`, or died (the
+    end of the pipe; the parent-death signal then stops this child)."""
+
+    def __init__(self, fd: int) -> None:
+        self._fd = fd
+        self._open = False
+
+    def done(self) -> bool:
+        if not self._open and select.select([self._fd], [], [], 0)[0]:
+            os.read(self._fd, 1)
+            self._open = True
+        return self._open
 
 
 def warm_up() -> None:
@@ -87,11 +129,23 @@ def warm_up() -> None:
     Plant(load_params('paper')).step(VALVE_CENTRE_V, VALVE_CENTRE_V)
 
 
-def _child(request: dict, stops: _Stops) -> None:
+def _stepped(fd: int) -> None:
+    """Tell the worker this child's plant has ended."""
+    try:
+        os.write(fd, STEPPED)
+    except OSError:       # the worker is gone: its death signal follows
+        pass
+
+
+def _child(request: dict, stops: _Stops, status_fd: int, go_fd: int | None,
+           inherited: list[int]) -> None:
     """The forked child: the trial's graph, its output in its log; never returns.
 
     In a process group of its own, so a signal to the worker's group reaches it once,
     passed on by the worker (a second stop signal means "stop now" to the recorder).
+
+    :param inherited: the worker's descriptors this child must not keep (the other
+        children's pipes: a child's exit is seen as the end of its own).
     """
     status = 1
     try:
@@ -100,10 +154,15 @@ def _child(request: dict, stops: _Stops) -> None:
         os.setpgid(0, 0)
         if stops.seen is not None:   # a signal came before the handlers above
             raise KeyboardInterrupt
+        for fd in inherited:
+            os.close(fd)
         from pneu_twin.lifeline import set_parent_death_signal
         set_parent_death_signal()
         if os.getppid() != request['_worker_pid']:
             os._exit(130)            # the worker died before the call
+        devnull = os.open(os.devnull, os.O_RDONLY)   # the requests are the worker's
+        os.dup2(devnull, 0)
+        os.close(devnull)
         log = os.open(request['log'], os.O_WRONLY | os.O_CREAT
                       | (os.O_APPEND if request.get('append') else os.O_TRUNC), 0o644)
         os.dup2(log, 1)
@@ -111,7 +170,9 @@ def _child(request: dict, stops: _Stops) -> None:
         os.close(log)
         os.environ['ROS_DOMAIN_ID'] = str(int(request['domain_id']))
         from pneu_twin.graph_run import main
-        status = main([json.dumps(request['graph'])])
+        status = main([json.dumps(request['graph'])],
+                      gate=None if go_fd is None else _Gate(go_fd),
+                      on_stepped=lambda: _stepped(status_fd))
     except KeyboardInterrupt:        # stopped before the graph's own handling
         status = 130
     except BaseException:            # noqa: BLE001  reported in the log, status 1
@@ -125,23 +186,90 @@ def _child(request: dict, stops: _Stops) -> None:
             os._exit(status)         # not the worker's exit handlers: they are not ours
 
 
-def run_request(request: dict, stops: _Stops) -> int:
-    """Fork the child for ``request`` and wait for it; its exit status."""
+def start_child(request: dict, stops: _Stops, children: list[_Child]) -> _Child:
+    """Fork the child for ``request``: gated while another child's plant steps."""
+    gated = any(not child.stepped for child in children)
+    status_r, status_w = os.pipe()
+    go_r, go_w = os.pipe() if gated else (None, None)
+    inherited = [status_r] + ([go_w] if gated else []) + [
+        fd for child in children for fd in (child.status_fd, child.go_fd) if fd is not None]
     sys.stdout.flush()
     sys.stderr.flush()
     request = {**request, '_worker_pid': os.getpid()}
-    stops.child = 0      # forking: a signal now is passed on once the pid is known
+    stops.forking = True     # a signal now is passed on once the pid is known
     try:
         pid = os.fork()
         if pid == 0:
-            _child(request, stops)
-        stops.child = pid
+            _child(request, stops, status_w, go_r, inherited)
+        stops.children.add(pid)
         if stops.pending is not None:
-            stops.forward(stops.pending)
-        _pid, code = os.waitpid(pid, 0)
+            stops.forward(pid, stops.pending)
     finally:
-        stops.child = None
-    return os.waitstatus_to_exitcode(code) if os.WIFEXITED(code) else 128 + os.WTERMSIG(code)
+        stops.forking = False
+    os.close(status_w)
+    if go_r is not None:
+        os.close(go_r)
+    return _Child(pid, int(request['seq']), status_r, go_w)
+
+
+def _open_next_gate(children: list[_Child]) -> None:
+    """Start the first gated child once no child's plant is stepping."""
+    if any(child.go_fd is None and not child.stepped for child in children):
+        return
+    for child in children:
+        if child.go_fd is not None:
+            try:
+                os.write(child.go_fd, GO)
+            except OSError:      # it has ended already (stopped): its reply follows
+                pass
+            os.close(child.go_fd)
+            child.go_fd = None
+            return
+
+
+def _reap(child: _Child, stops: _Stops) -> None:
+    """The child has exited (its status pipe ended): its reply."""
+    os.close(child.status_fd)
+    if child.go_fd is not None:
+        os.close(child.go_fd)
+        child.go_fd = None
+    _pid, code = os.waitpid(child.pid, 0)
+    stops.children.discard(child.pid)
+    status = os.waitstatus_to_exitcode(code) if os.WIFEXITED(code) else 128 + os.WTERMSIG(code)
+    print(REPLY + json.dumps({'seq': child.seq, 'status': status}), flush=True)
+
+
+def serve(stops: _Stops) -> int:
+    """Take requests from stdin and run their graphs until the end of stdin (0) or a
+    stop signal (its status, once every child has ended and been answered)."""
+    children: list[_Child] = []
+    stdin_fd = sys.stdin.fileno()
+    reading, pending = True, b''
+    while reading or children:
+        fds = [child.status_fd for child in children] + ([stdin_fd] if reading else [])
+        for fd in select.select(fds, [], [])[0]:
+            if fd == stdin_fd:
+                data = os.read(stdin_fd, 1 << 16)
+                reading = bool(data)
+                *lines, pending = (pending + data).split(b'\n')
+                for line in filter(bytes.strip, lines):
+                    request = json.loads(line)
+                    if stops.seen is not None:    # stopping: no new graph
+                        print(REPLY + json.dumps({'seq': request['seq'], 'status': stops.seen}),
+                              flush=True)
+                    else:
+                        children.append(start_child(request, stops, children))
+                continue
+            child = next(c for c in children if c.status_fd == fd)
+            if os.read(fd, 64):
+                child.stepped = True
+            else:
+                _reap(child, stops)
+                children.remove(child)
+        _open_next_gate(children)
+        if stops.seen is not None and not children:
+            return stops.seen
+    return 0
 
 
 def main() -> int:
@@ -151,15 +279,7 @@ def main() -> int:
     os.environ['RCUTILS_COLORIZED_OUTPUT'] = '0'
     warm_up()
     print(READY, flush=True)
-    for line in sys.stdin:
-        if not line.strip():
-            continue
-        request = json.loads(line)
-        status = run_request(request, stops)
-        print(REPLY + json.dumps({'seq': request['seq'], 'status': status}), flush=True)
-        if stops.seen is not None:   # the supervisor asked us to stop
-            return stops.seen
-    return 0
+    return serve(stops)
 
 
 def _exit_now(status: int) -> None:

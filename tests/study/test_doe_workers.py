@@ -138,3 +138,42 @@ def test_ctrl_c_stops_pneu_doe_and_its_workers(tmp_path):
     _wait_for(lambda: not any(_running(p) for p in family), 30, 'the workers to end')
     assert '[recorder] wrote' in (tmp_path / 'trial-1.log').read_text()
     assert not (tmp_path / 'trial-1.result.json').exists()
+
+
+def _bag_messages(path) -> dict[str, int]:
+    """Messages per topic of a closed MCAP file, by the mcap library's reader (its
+    summary: a file without its footer has none)."""
+    from mcap.reader import make_reader
+
+    with open(path, 'rb') as handle:
+        summary = make_reader(handle).get_summary()
+    assert summary is not None and summary.statistics is not None, f'{path}: not closed'
+    topics = {channel.id: channel.topic for channel in summary.channels.values()}
+    return {topics[cid]: n for cid, n in summary.statistics.channel_message_counts.items()}
+
+
+def test_ctrl_c_with_a_trial_stepping_and_the_next_gated_leaves_both_bags_closed(tmp_path):
+    """One job, two trials: the worker holds the second, started up and gated, while
+    the first steps.  Ctrl-C stops both: exit 130, each bag closed with its run-end
+    record, and the gated one has no state (its plant never stepped)."""
+    command = [sys.executable, '-m', 'pneu_twin.cli', 'doe', '--out', str(tmp_path),
+               '--trials', '1,2', '--duration', '60', '--jobs', '1']
+    logs = [tmp_path / f'trial-{n}.log' for n in (1, 2)]
+    doe = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for(lambda: any(_log_says(log, STARTED) for log in logs), 180, 'a run to start')
+        _wait_for(lambda: all(_log_says(log, 'published (latched)') for log in logs), 60,
+                  'the second graph to start up')
+        family = psutil.Process(doe.pid).children(recursive=True)
+        doe.send_signal(signal.SIGINT)
+        assert doe.wait(60) == 130, doe.stderr.read()
+    finally:
+        if doe.poll() is None:
+            doe.kill()
+    _wait_for(lambda: not any(_running(p) for p in family), 30, 'the workers to end')
+    counts = [_bag_messages(tmp_path / f'trial-{n}.mcap') for n in (1, 2)]
+    stepped = [c.get('/pneu/a/state', 0) for c in counts]
+    assert sorted(stepped)[0] == 0 and sorted(stepped)[1] > 0, stepped   # one ran, one gated
+    assert all(c.get('/pneu/plant/run_end') == 1 for c in counts), counts
+    assert all('[recorder] wrote' in log.read_text() for log in logs)
+    assert not any((tmp_path / f'trial-{n}.result.json').exists() for n in (1, 2))

@@ -59,6 +59,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     # The benchmark's baseline: each composed graph in a child process of its own, as
     # before the long-lived workers (issue 12).
     parser.add_argument('--process-per-trial', action='store_true', help=argparse.SUPPRESS)
+    # The benchmark's other comparison: a worker takes one trial at a time (no start-up of
+    # the next graph while one steps), as before issue 12's last step.
+    parser.add_argument('--no-overlap', action='store_true', help=argparse.SUPPRESS)
 
 
 def _trial_numbers(text: str | None) -> tuple[int, ...] | None:
@@ -144,9 +147,9 @@ def run(args: argparse.Namespace) -> int:
     _check_options(args)
     trials = _trial_numbers(args.trials)
     from pneu_twin.study.doe_trials import unfinished
-    from pneu_twin.study.doe_workers import WorkerPool
+    from pneu_twin.study.doe_workers import PIPELINE_DEPTH, WorkerPool
 
-    with WorkerPool(args.jobs) as pool:
+    with WorkerPool(args.jobs, depth=1 if args.no_overlap else PIPELINE_DEPTH) as pool:
         if not (args.processes or args.process_per_trial):
             # the workers' start-up (seconds) overlaps this process's imports and checks
             keys = [f'trial-{n}' for n in (trials or range(1, 10))]

@@ -42,7 +42,6 @@ each bag is the ROS-free reader's.
 from __future__ import annotations
 
 import json
-import math
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -177,8 +176,9 @@ def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario,
         if done == len(plans):
             left = 0.0
         elif ran_wall:
-            # Remaining trials run `jobs` at a time, each about as long as the mean so far.
-            left = math.ceil((len(plans) - done) / jobs) * (sum(ran_wall) / len(ran_wall))
+            # Remaining trials at the rate so far (a trial's own wall time includes the
+            # wait behind its worker's previous one: doe_workers.PIPELINE_DEPTH).
+            left = (len(plans) - done) * (time.monotonic() - start) / len(ran_wall)
         elif last is not None and last.resumed:
             left = None   # nothing ran yet: no rate to extrapolate
         failed = sum(not result.ok for result in results.values())
@@ -220,7 +220,9 @@ def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario,
     try:
         if pool is not None and to_run:
             pool.prestart(min(jobs, len(to_run)))   # their start-ups overlap
-        with ThreadPoolExecutor(max_workers=jobs, thread_name_prefix='trial') as threads:
+        # a worker takes its next trial while one runs (doe_workers.PIPELINE_DEPTH)
+        threads_n = jobs * (pool.depth if pool is not None else 1)
+        with ThreadPoolExecutor(max_workers=threads_n, thread_name_prefix='trial') as threads:
             futures = [threads.submit(work, index) for index in to_run]
             try:
                 for future in futures:

@@ -6,6 +6,11 @@ and the model's start-up once; each trial then costs only its graph (a child for
 from the warm worker, on the trial's own leased domain, with fresh nodes and its own
 bag).  A worker that dies, hangs past the trial's time limit or is interrupted is
 stopped and dropped; the next trial starts a fresh one.
+
+Each worker takes up to :data:`PIPELINE_DEPTH` trials at once: the next one's graph
+starts up (gated) while the current one steps, and steps once the current one's
+plant has ended (:mod:`pneu_twin.graph_worker`); one graph steps at a time per worker.
+A worker stopped for one of its trials (a timeout) fails the other one too.
 """
 from __future__ import annotations
 
@@ -29,6 +34,9 @@ WORKER_NAME = 'graph-worker'
 READY = 'pneu-graph-worker: ready'
 REPLY = 'pneu-graph-worker: reply '
 POLL_S = 0.2    # how often a waiting trial looks at its cancel flag [s]
+# Trials a worker holds at once: one stepping, the next one starting up behind it.
+# More would only queue: the gated ones wait for the stepping one, one at a time.
+PIPELINE_DEPTH = 2
 CLOSE_WAIT_S = 5.0   # an idle worker told to end (end of its input) has this long [s]
 
 
@@ -64,6 +72,7 @@ class GraphWorker:
         self._launcher.start([ModuleProcess(WORKER_NAME, WORKER_MODULE)])
         self._process = self._launcher[WORKER_NAME]
         self._seq = 0
+        self._send_lock = threading.Lock()   # trials of one worker on two threads
 
     @property
     def alive(self) -> bool:
@@ -73,16 +82,19 @@ class GraphWorker:
             timeout_s: float, cancel: threading.Event | None = None) -> WorkerOutcome:
         """Run one graph (a :func:`pneu_twin.graph_run.host_process` description) on
         ``domain_id`` with its output in ``log``; wait for its end, at most ``timeout_s``
-        [s] of wall time (start-up of a fresh worker included).
+        [s] of wall time (start-up of a fresh worker included) after the worker's
+        graph before it (:data:`PIPELINE_DEPTH`), so ``PIPELINE_DEPTH * timeout_s`` in all.
 
-        A timeout or an interrupt stops the worker (its graph stops cleanly first).
+        A timeout or an interrupt stops the worker (its graphs stop cleanly first).
         """
-        self._seq += 1
-        marker = f'{REPLY}{{"seq": {self._seq},'
-        request = {'seq': self._seq, 'graph': dict(graph), 'domain_id': domain_id,
-                   'log': str(log), 'append': append}
-        deadline = time.monotonic() + timeout_s
-        if not self._process.send(json.dumps(request)):
+        with self._send_lock:
+            self._seq += 1
+            marker = f'{REPLY}{{"seq": {self._seq},'
+            request = {'seq': self._seq, 'graph': dict(graph), 'domain_id': domain_id,
+                       'log': str(log), 'append': append}
+            sent = self._process.send(json.dumps(request))
+        deadline = time.monotonic() + PIPELINE_DEPTH * timeout_s
+        if not sent:
             return self._died()
         while not self._process.wait_for_line(marker, POLL_S):
             if not self.alive:
@@ -144,14 +156,18 @@ class GraphWorker:
 
 
 class WorkerPool:
-    """Workers for up to ``size`` trials at once, started on demand (or ahead, with
-    :meth:`prestart`) and reused trial after trial.  Thread-safe."""
+    """``size`` workers for trials, started on demand (or ahead, with
+    :meth:`prestart`) and reused trial after trial, each lent to up to ``depth``
+    trials at once (:data:`PIPELINE_DEPTH`).  Thread-safe."""
 
-    def __init__(self, size: int) -> None:
+    def __init__(self, size: int, depth: int = PIPELINE_DEPTH) -> None:
         if size < 1:
             raise ValueError(f'size = {size!r} must be >= 1')
+        if depth < 1:
+            raise ValueError(f'depth = {depth!r} must be >= 1')
         self.size = size
-        self._idle: queue.SimpleQueue[GraphWorker] = queue.SimpleQueue()
+        self.depth = depth
+        self._idle: queue.SimpleQueue[GraphWorker] = queue.SimpleQueue()   # one per free slot
         self._all: list[GraphWorker] = []
         self._lock = threading.Lock()
         self._closed = False
@@ -162,17 +178,20 @@ class WorkerPool:
             for _ in range(max(0, min(count, self.size) - len(self._all))):
                 worker = GraphWorker()
                 self._all.append(worker)
-                self._idle.put(worker)
+                for _ in range(self.depth):
+                    self._idle.put(worker)
 
     @contextmanager
     def worker(self) -> Iterator[GraphWorker]:
-        """An idle worker (a new one when none is idle), back to the pool afterwards
-        if it is still alive."""
+        """A worker with a free slot (a new one when none has), the slot back to the
+        pool afterwards if the worker is still alive."""
         worker = self._take_idle()
         if worker is None:
             worker = GraphWorker()
             with self._lock:
                 self._all.append(worker)
+                for _ in range(self.depth - 1):
+                    self._idle.put(worker)
         try:
             yield worker
         finally:
@@ -180,8 +199,13 @@ class WorkerPool:
                 if worker.alive and not self._closed:
                     self._idle.put(worker)
                 else:
-                    self._all.remove(worker)
-                    worker.stop()
+                    self._drop(worker)
+
+    def _drop(self, worker: GraphWorker) -> None:
+        """Forget a dead (or unwanted) worker, whose other slots may still be queued."""
+        if worker in self._all:
+            self._all.remove(worker)
+        worker.stop()
 
     def _take_idle(self) -> GraphWorker | None:
         """An idle worker that is still alive (dead ones are dropped), or None."""
@@ -193,8 +217,7 @@ class WorkerPool:
             if worker.alive:
                 return worker
             with self._lock:
-                self._all.remove(worker)
-            worker.stop()
+                self._drop(worker)
 
     def close(self) -> None:
         """End every worker (idle ones by closing their input), all told first and
