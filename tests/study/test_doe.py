@@ -130,3 +130,19 @@ def test_bad_options_exit_2_with_one_line(args, fragment, tmp_path):
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and fragment in lines[0], done.stderr
     assert not (tmp_path / 'never').exists()
+
+
+def test_the_plans_are_pydoe3s_l9_in_its_order():
+    """plan_l9 takes Table III from the level table (no pyDOE3 import before the first
+    trial); it must be pyDOE3's L9 array row for row, so a pyDOE3 that reorders its
+    rows fails here, and each plan's parameters are its levels' sizes."""
+    from pneu_twin.study.doe_study import plan_l9
+    from pneu_twin.study.l9 import l9_design
+
+    base = load_params('paper')
+    plans = plan_l9(base)
+    assert [plan.levels for plan in plans] == [tuple(map(int, row)) for row in l9_design()]
+    assert [plan.number for plan in plans] == list(range(1, 10))
+    for plan in plans:
+        assert plan.params == sized_params(base, plan.levels, plan.key).to_dict()
+    assert [p.key for p in plan_l9(base, (2, 7))] == ['trial-2', 'trial-7']

@@ -94,16 +94,21 @@ class StudyResult:
 
 
 def plan_l9(base, numbers: Sequence[int] | None = None) -> list[TrialPlan]:
-    """The L9 trials (pyDOE3 order = Table III) as plans on ``base``.
+    """The L9 trials (Table III = pyDOE3's L9 order) as plans on ``base``.
+
+    The levels are Table III as the level table holds it (:func:`.sizes.paper_trials`,
+    which the option checks use too), not pyDOE3's array, which is the same one
+    (tested): pyDOE3's import (scipy.stats, 1.5-8 s on the loaded 2-core machine) is
+    then paid in the analysis' warm-up thread while the graphs run, not before the
+    first trial.
 
     :param base: ``PlantParams`` whose sizes the levels replace.
     :param numbers: trial numbers 1-9 to keep, None for all.
     """
-    from .sizes import sized_params
-    from .l9 import l9_design
+    from .sizes import paper_trials, sized_params
 
     plans = []
-    for number, row in enumerate(l9_design(), start=1):
+    for number, row in enumerate(paper_trials(), start=1):
         if numbers is None or number in numbers:
             levels = tuple(int(level) for level in row)
             plans.append(TrialPlan(f'trial-{number}', levels,
