@@ -170,9 +170,14 @@ def _child(request: dict, stops: _Stops, status_fd: int, go_fd: int | None,
         os.close(log)
         os.environ['ROS_DOMAIN_ID'] = str(int(request['domain_id']))
         from pneu_twin.graph_run import main
-        status = main([json.dumps(request['graph'])],
-                      gate=None if go_fd is None else _Gate(go_fd),
-                      on_stepped=lambda: _stepped(status_fd))
+        if request['graph'].get('composed'):
+            status = main([json.dumps(request['graph'])],
+                          gate=None if go_fd is None else _Gate(go_fd),
+                          on_stepped=lambda: _stepped(status_fd))
+        else:   # a process per node: the whole graph waits for its gate, then runs
+            if go_fd is not None:
+                select.select([go_fd], [], [])
+            status = main([json.dumps(request['graph'])])
     except KeyboardInterrupt:        # stopped before the graph's own handling
         status = 130
     except BaseException:            # noqa: BLE001  reported in the log, status 1

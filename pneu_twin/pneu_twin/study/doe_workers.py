@@ -73,6 +73,8 @@ class GraphWorker:
         self._process = self._launcher[WORKER_NAME]
         self._seq = 0
         self._send_lock = threading.Lock()   # trials of one worker on two threads
+        self._stop_lock = threading.Lock()
+        self._stopped = False
 
     @property
     def alive(self) -> bool:
@@ -118,8 +120,16 @@ class GraphWorker:
         return WorkerOutcome('died', self._process.returncode, '\n'.join(lines[-20:]))
 
     def stop(self, grace_s: float = 15.0) -> None:
-        """End the worker: a running graph stops cleanly (SIGINT), an idle worker exits."""
-        self._launcher.stop(grace_s)
+        """End the worker: its graphs stop cleanly (SIGINT), an idle worker exits.
+
+        Once: both trials of a worker may ask (a cancel), and a second SIGINT, passed on
+        to the graphs, would mean "stop now" to their recorders (no drain: a bag
+        without its last states and run-end record).  A second caller waits for the
+        first one's stop."""
+        with self._stop_lock:
+            if not self._stopped:
+                self._stopped = True
+                self._launcher.stop(grace_s)
 
     @property
     def ready(self) -> bool:
