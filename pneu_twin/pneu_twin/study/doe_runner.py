@@ -42,7 +42,6 @@ each bag is the ROS-free reader's.
 from __future__ import annotations
 
 import json
-import math
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -144,7 +143,8 @@ def _attempt(paths: Mapping[str, Path], plan: TrialPlan, scenario: StepScenario,
 def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario, jobs: int = 1,
                on_progress: Callable[[Progress], None] | None = None,
                composed: bool = True, pool: WorkerPool | None = None,
-               per_trial_process: bool = False) -> list[TrialResult]:
+               per_trial_process: bool = False,
+               after_trial: Callable[[TrialResult], None] | None = None) -> list[TrialResult]:
     """Run ``plans`` with up to ``jobs`` graphs at once; results in plan order.
 
     :param folder: the study folder (must exist).
@@ -156,6 +156,9 @@ def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario,
         runs); None: a pool of ``jobs`` workers for these trials, closed at the end.
     :param per_trial_process: a composed graph in a child process of its own per
         trial instead of a worker (the path before issue 12; the benchmark's baseline).
+    :param after_trial: called in the job's thread with each trial that ran and
+        succeeded, before the job takes its next trial (so it should be quick: hand
+        the work to a thread of its own); what it raises is ignored.
     """
     if jobs < 1:
         raise ValueError(f'jobs = {jobs!r} must be >= 1')
@@ -173,8 +176,9 @@ def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario,
         if done == len(plans):
             left = 0.0
         elif ran_wall:
-            # Remaining trials run `jobs` at a time, each about as long as the mean so far.
-            left = math.ceil((len(plans) - done) / jobs) * (sum(ran_wall) / len(ran_wall))
+            # Remaining trials at the rate so far (a trial's own wall time includes the
+            # wait behind its worker's previous one: doe_workers.PIPELINE_DEPTH).
+            left = (len(plans) - done) * (time.monotonic() - start) / len(ran_wall)
         elif last is not None and last.resumed:
             left = None   # nothing ran yet: no rate to extrapolate
         failed = sum(not result.ok for result in results.values())
@@ -191,6 +195,11 @@ def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario,
 
     def work(index: int) -> None:
         result = run_trial(folder, plans[index], scenario, composed, cancel, pool)
+        if after_trial is not None and result.ok and not result.resumed:
+            try:
+                after_trial(result)
+            except Exception:   # noqa: BLE001  the caller does that work again later
+                pass
         with lock:
             results[index] = result
             if result.wall_s > 0:
@@ -211,7 +220,9 @@ def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario,
     try:
         if pool is not None and to_run:
             pool.prestart(min(jobs, len(to_run)))   # their start-ups overlap
-        with ThreadPoolExecutor(max_workers=jobs, thread_name_prefix='trial') as threads:
+        # a worker takes its next trial while one runs (doe_workers.PIPELINE_DEPTH)
+        threads_n = jobs * (pool.depth if pool is not None else 1)
+        with ThreadPoolExecutor(max_workers=threads_n, thread_name_prefix='trial') as threads:
             futures = [threads.submit(work, index) for index in to_run]
             try:
                 for future in futures:

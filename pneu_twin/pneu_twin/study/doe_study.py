@@ -11,6 +11,7 @@ import csv
 import json
 import threading
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -93,16 +94,21 @@ class StudyResult:
 
 
 def plan_l9(base, numbers: Sequence[int] | None = None) -> list[TrialPlan]:
-    """The L9 trials (pyDOE3 order = Table III) as plans on ``base``.
+    """The L9 trials (Table III = pyDOE3's L9 order) as plans on ``base``.
+
+    The levels are Table III as the level table holds it (:func:`.sizes.paper_trials`,
+    which the option checks use too), not pyDOE3's array, which is the same one
+    (tested): pyDOE3's import (scipy.stats, 1.5-8 s on the loaded 2-core machine) is
+    then paid in the analysis' warm-up thread while the graphs run, not before the
+    first trial.
 
     :param base: ``PlantParams`` whose sizes the levels replace.
     :param numbers: trial numbers 1-9 to keep, None for all.
     """
-    from .sizes import sized_params
-    from .l9 import l9_design
+    from .sizes import paper_trials, sized_params
 
     plans = []
-    for number, row in enumerate(l9_design(), start=1):
+    for number, row in enumerate(paper_trials(), start=1):
         if numbers is None or number in numbers:
             levels = tuple(int(level) for level in row)
             plans.append(TrialPlan(f'trial-{number}', levels,
@@ -196,16 +202,27 @@ def _run_study(config: StudyConfig, base, plans: list[TrialPlan],
     warm = threading.Thread(target=_import_the_analysis, args=(base,), name='doe-imports',
                             daemon=True)
     warm.start()
-    trials = run_trials(config.out, plans, config.scenario, config.jobs, on_progress,
-                        composed=config.composed, pool=pool,
-                        per_trial_process=config.per_trial_process)
+    params_by_key = {plan.key: plan.params for plan in plans}
+    compared: dict[str, OfflineComparison] = {}
+
+    def compare(trial: TrialResult) -> None:
+        (compared[trial.key],) = compare_with_offline(config.out, [trial], params_by_key,
+                                                      config.scenario)
+
+    # each trial's offline comparison as soon as its bag is in, on a thread of its own
+    # (the job goes on to its next graph), while the graphs run in other processes: not
+    # all of them after the last graph (0.9 s)
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix='doe-offline') as offline_work:
+        trials = run_trials(config.out, plans, config.scenario, config.jobs, on_progress,
+                            composed=config.composed, pool=pool,
+                            per_trial_process=config.per_trial_process,
+                            after_trial=lambda trial: offline_work.submit(compare, trial))
     warm.join()
     from .taguchi import analyse_taguchi
 
     failures = [f'{t.key}: {t.error}' for t in trials if not t.ok]
     notes = [f'{t.key} did not settle within {config.scenario.duration_s:g} s: its response is '
              f'censored at the run duration (a lower bound)' for t in trials if t.ok and not t.settled]
-    params_by_key = {plan.key: plan.params for plan in plans}
     numbers = sorted(t.number for t in trials if t.ok and t.number is not None)
     complete = numbers == list(range(1, 10))
     analysis = confirmation = factorial = None
@@ -230,7 +247,7 @@ def _run_study(config: StudyConfig, base, plans: list[TrialPlan],
             f'trials {", ".join(str(n) for n in numbers) or "none"} of 9 ran'
             ) + '): no Taguchi analysis, confirmation or factorial check')
     on_stage('offline simulation of the same sizes')
-    offline = compare_with_offline(config.out, trials, params_by_key, config.scenario)
+    offline = _offline_comparisons(config, trials, params_by_key, compared)
     for comparison in offline:
         if not comparison.equal:
             failures.append(f'{comparison.key}: graph and offline simulation differ '
@@ -241,6 +258,19 @@ def _run_study(config: StudyConfig, base, plans: list[TrialPlan],
                          tuple(failures), tuple(notes))
     write_outputs(config.out, result)
     return result
+
+
+def _offline_comparisons(config: StudyConfig, trials: Sequence[TrialResult],
+                         params_by_key: dict[str, Any],
+                         compared: dict[str, OfflineComparison]) -> list[OfflineComparison]:
+    """:func:`compare_with_offline` of every successful trial, in trial order: those
+    ``compared`` already as their graphs ended, the rest (resumed trials, the
+    confirmation, a comparison that failed then) now."""
+    rest = [t for t in trials if t.ok and t.key not in compared]
+    by_key = dict(compared)
+    by_key.update((c.key, c) for c in compare_with_offline(config.out, rest, params_by_key,
+                                                           config.scenario))
+    return [by_key[t.key] for t in trials if t.ok]
 
 
 def write_outputs(folder: Path, result: StudyResult) -> None:
