@@ -20,6 +20,7 @@ rival it logs one line naming the ``ROS_DOMAIN_ID`` and exits 3.
 """
 from __future__ import annotations
 
+import struct
 import sys
 from typing import Any
 
@@ -34,7 +35,8 @@ from pneu_control.parameters import ParamSpec, Range
 from pneu_control.qos import SETPOINT_QOS, VALVE_QOS, overridable, profile
 from pneu_control.raw_publish import raw_publish
 from pneu_control.runtime import run_node
-from pneu_control.wire import WireError, frame_bytes, pack_command, unpack_state
+from pneu_control.wire import (CDR_LE, NS_PER_S, WireError, command_struct, frame_bytes,
+                               pack_command, state_struct, unpack_state)
 from pneu_interfaces.msg import CylinderState, Setpoint, ValveCommand
 
 PARAMETERS = (
@@ -66,6 +68,9 @@ class ControllerNode(Node):
         self._setpoint_m: float | None = None
         self._waiting_logged = False
         self._frame = ('', frame_bytes(''))     # the last run id answered, as CDR bytes
+        # the short path of _on_state for the run answered last: (unpack, frame bytes,
+        # their length, pack), or None until an answer of the general path sets it
+        self._fast: tuple | None = None
         # QoS overrides (`-p qos_overrides./pneu/a/state.subscription.reliability:=best_effort`)
         # let the controller meet a real rig whose transducers publish best effort
         self._valve_pub = self.create_publisher(ValveCommand, valve_topic(self.axis), VALVE_QOS,
@@ -114,9 +119,38 @@ class ControllerNode(Node):
         return False
 
     def _on_state(self, data: bytes) -> None:
-        """Answer one state (the lock-step hot path: once per step, so no work here that
-        can be done once; the run check's usual case, the run already answered, is one
-        comparison before :meth:`_other_run`)."""
+        """Answer one state: the lock-step hot path, once per step per controller.
+
+        The usual case (a little-endian state of the run answered last, a setpoint in
+        place, no rival) is one unpack and one pack of compiled layouts
+        (:func:`pneu_control.wire.state_struct`) around the P law, set up by the last
+        answer of :meth:`_answer`; anything else, and the first state of a run, takes
+        :meth:`_answer`, the general path with every check (the same bytes out)."""
+        fast = self._fast
+        if fast is not None:
+            unpack, frame, n, pack = fast
+            try:
+                head, sec, nanosec, strlen, raw, position, _v, _p1, _p2 = unpack(data)
+            except struct.error:
+                pass        # too short for this layout: the general path says why
+            else:
+                guard = self.guard
+                setpoint_m = self._setpoint_m
+                if raw == frame and strlen == n and head == CDR_LE and nanosec < NS_PER_S \
+                        and setpoint_m is not None and (guard is None or guard.conflict is None):
+                    # PController.voltage's law, called as it calls it (same float arguments)
+                    voltage = p_law_voltage(self._controller.gain_v_per_m, setpoint_m, position)
+                    # header.stamp and state_stamp: the state's (sec, nanosec as they came:
+                    # nanosec < 1 s, so the stamp's own normalized form)
+                    self._publish(pack(head, sec, nanosec, n, frame, voltage, sec, nanosec))
+                    return
+        self._answer(data)
+
+    def _answer(self, data: bytes) -> None:
+        """Answer one state, every check on the way (the run check's usual case, the run
+        already answered, is one comparison before :meth:`_other_run`); an answer sets
+        up :meth:`_on_state`'s short path for the next states of the same run."""
+        self._fast = None
         try:
             msg = unpack_state(data)
         except WireError as error:
@@ -140,8 +174,12 @@ class ControllerNode(Node):
                                     msg.position)
         if self._frame[0] != run_id:
             self._frame = (run_id, frame_bytes(run_id))
+        frame = self._frame[1]
         # header.stamp and state_stamp: the state's; frame id: the run answered
-        self._publish(pack_command(msg.stamp_ns, self._frame[1], voltage, msg.stamp_ns))
+        self._publish(pack_command(msg.stamp_ns, frame, voltage, msg.stamp_ns))
+        if guard is None or (guard.conflict is None and run_id == self._runs.current):
+            self._fast = (state_struct(frame).unpack_from, frame, len(frame),
+                          command_struct(frame).pack)
 
 def main(args=None) -> int:
     return run_node('controller', ControllerNode, args)

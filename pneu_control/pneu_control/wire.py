@@ -24,7 +24,8 @@ import struct
 from typing import NamedTuple
 
 _LE = b'\x00\x01\x00\x00'         # encapsulation: CDR, little endian
-_NS = 1_000_000_000
+CDR_LE = _LE
+NS_PER_S = _NS = 1_000_000_000
 _HEAD = {'<': struct.Struct('<iII'), '>': struct.Struct('>iII')}   # sec, nanosec, strlen
 _STATE = {'<': struct.Struct('<dddd'), '>': struct.Struct('>dddd')}
 _VALVE = {'<': struct.Struct('<diI'), '>': struct.Struct('>diI')}  # voltage, state_stamp
@@ -89,6 +90,20 @@ def _frame_text(raw: bytes) -> str:
             _TEXTS.clear()
         _TEXTS[raw] = text
     return text
+
+
+def state_struct(frame: bytes) -> struct.Struct:
+    """The compiled little-endian layout of a whole ``CylinderState`` whose frame id is
+    ``frame`` (from :func:`frame_bytes`), for a hot path that packs or unpacks it in one
+    call: fields (:data:`CDR_LE`, sec, nanosec, len(frame), frame, position, velocity,
+    pressure_cap, pressure_rod); the bytes are those of :func:`pack_state`."""
+    return _layout(len(frame), _STATE_BODY)
+
+
+def command_struct(frame: bytes) -> struct.Struct:
+    """As :func:`state_struct`, for a ``ValveCommand``: fields (:data:`CDR_LE`, sec,
+    nanosec, len(frame), frame, voltage, state_stamp sec, state_stamp nanosec)."""
+    return _layout(len(frame), _VALVE_BODY)
 
 
 def frame_bytes(frame_id: str) -> bytes:

@@ -19,14 +19,10 @@ than once on the wire (key states by stamp).  While waiting it says what for eve
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING
 
 from pneu_control.contract import AXES, state_topic, valve_topic
 
 from pneu_twin.plant_host import PlantHost
-
-if TYPE_CHECKING:
-    from pneu_control.wire import Command
 
 STARTUP_REPUBLISH_S = 0.1   # state 0 is republished this often until answered [s]
 WAIT_REPORT_S = 2.0         # a wait is reported this often [s]
@@ -45,7 +41,9 @@ class LockstepScheduler:
         self._current_ns: int | None = None     # stamp of the state awaiting answers
         self._answers: dict[str, float | None] = {axis: None for axis in AXES}
         self._accepted_ns = {axis: -1 for axis in AXES}   # last answered stamp per axis
+        # progress is seen by housekeeping (a step count that moved), not stamped per step
         self._last_progress = time.monotonic()
+        self._progress_steps = 0
         self._last_report = 0.0
         self._t_first_step: float | None = None
         self._cpu_first_step = 0.0
@@ -88,6 +86,8 @@ class LockstepScheduler:
         if node.plant.steps == 0:
             # republish state 0 until both controllers answered it
             node.publish_state()
+        if node.plant.steps != self._progress_steps:
+            self._progress_steps, self._last_progress = node.plant.steps, now
         if now - self._last_progress >= WAIT_REPORT_S and now - self._last_report >= WAIT_REPORT_S:
             missing = [axis for axis in AXES if self._answers[axis] is None]
             node.get_logger().warning(
@@ -95,14 +95,15 @@ class LockstepScheduler:
                 f'answer of valve {", ".join(missing)}')
             self._last_report = now
 
-    def on_valve(self, axis: str, msg: Command) -> None:
-        """A command of ``axis``: the answer to the current state, or ignored.
+    def on_valve(self, axis: str, t_ns: int, voltage: float) -> None:
+        """A command of ``axis`` answering the state stamped ``t_ns`` [ns] with
+        ``voltage`` [V]: the answer to the current state, or ignored.
 
-        Twice per step: plain flags and one dict of answers reset in place."""
+        Twice per step: plain flags and one dict of answers reset in place; the usual
+        voltage (within 0-10 V) is held here, anything else goes to the node's refusal."""
         node = self._node
         if node.finished:
             return      # answers to the final state are not awaited
-        t_ns = msg.state_stamp_ns
         answers = self._answers
         if t_ns != self._current_ns or answers[axis] is not None:
             if t_ns == self._accepted_ns[axis] or (t_ns == self._current_ns):
@@ -115,8 +116,11 @@ class LockstepScheduler:
                 f'{t_ns * 1e-9:.6f} s, awaiting {current} ({self.stale_commands} so far)',
                 throttle_duration_sec=1.0)
             return
-        voltage = node.valid_voltage(axis, msg)
-        answers[axis] = node.held[axis] if voltage is None else voltage
+        if 0.0 <= voltage <= 10.0:      # false for NaN: that takes the refusal
+            node.held[axis] = voltage
+        elif node.valid_voltage(axis, voltage) is None:
+            voltage = node.held[axis]   # refused (logged): the valve holds its last
+        answers[axis] = voltage
         self._accepted_ns[axis] = t_ns
         voltage_a, voltage_b = answers['a'], answers['b']
         if voltage_a is None or voltage_b is None:
@@ -126,7 +130,6 @@ class LockstepScheduler:
             self._t_first_step, self._cpu_first_step = time.monotonic(), time.process_time()
         node.plant.advance_period(voltage_a, voltage_b)
         self._current_ns = node.publish_state()
-        self._last_progress = time.monotonic()
         if node.final_step is not None and node.plant.steps >= node.final_step:
             self._current_ns = None     # answers to the last state are not awaited
             self._end = time.monotonic(), time.process_time()

@@ -27,6 +27,7 @@ stops after that much plant time (lock-step: after the state at t = duration), e
 """
 from __future__ import annotations
 
+import struct
 import sys
 import time
 from functools import partial
@@ -47,8 +48,8 @@ from pneu_control.node_parameters import declare
 from pneu_control.qos import CLOCK_QOS, VALVE_QOS, overridable, profile
 from pneu_control.raw_publish import raw_publish
 from pneu_control.runtime import StartupError, run_node
-from pneu_control.wire import (Command, WireError, frame_bytes, pack_clock, pack_state,
-                               unpack_command)
+from pneu_control.wire import (CDR_LE, NS_PER_S, Command, WireError, command_struct,
+                               frame_bytes, pack_clock, state_struct, unpack_command)
 from pneu_interfaces.msg import CylinderState, ValveCommand
 from pneu_twin.model.layout import P1, P2, STATE_AXIS, V, X
 from pneu_twin.model.plant import CommandError, Plant, check_voltage
@@ -98,6 +99,9 @@ class PlantNode(Node):
         self.run_id = new_run_id()
         # states out, commands in as CDR bytes (pneu_control.wire: no message objects)
         self._frame = frame_bytes(self.run_id)
+        self._frame_len = len(self._frame)
+        self._pack_state = state_struct(self._frame).pack
+        self._unpack_command = command_struct(self._frame).unpack_from
         # /clock every CLOCK_PERIOD_S of sim time (pneu_control.contract), at least every step
         self._clock_every = max(1, int(round(CLOCK_PERIOD_S / self.period_s)))
         state_qos = profile(STATE_QOS_SPEC, depth=int(values['state_history_depth']))
@@ -157,27 +161,33 @@ class PlantNode(Node):
         self._stamp_origin_ns = self.get_clock().now().nanoseconds
 
     def publish_state(self) -> int:
-        """Publish the plant's current reading; returns its stamp [ns].  The state vector
-        in one ``tolist``: the values of :meth:`Plant.reading`, without its objects."""
+        """Publish the plant's current reading; returns its stamp [ns].  The hot path
+        (once per step): the state row in one ``tolist``, each message in one pack of
+        the run's compiled layout (the bytes of :func:`pneu_control.wire.pack_state`)."""
         steps = self.plant.steps
         t_ns = self._stamp_origin_ns + steps * self.period_ns
-        s = self.plant.state_vector.tolist()
+        s = self.plant.state_row.tolist()
         if self._publish_clock is not None and (steps % self._clock_every == 0
                                                 or steps == self.final_step):
             self._publish_clock(pack_clock(t_ns))
-        b = STATE_AXIS
-        self._publish_a(pack_state(t_ns, self._frame, s[X], s[V], s[P1], s[P2]))
-        self._publish_b(pack_state(t_ns, self._frame, s[b + X], s[b + V], s[b + P1], s[b + P2]))
+        sec, nanosec = divmod(t_ns, NS_PER_S)
+        pack, frame, n, b = self._pack_state, self._frame, self._frame_len, STATE_AXIS
+        self._publish_a(pack(CDR_LE, sec, nanosec, n, frame, s[X], s[V], s[P1], s[P2]))
+        self._publish_b(pack(CDR_LE, sec, nanosec, n, frame,
+                             s[b + X], s[b + V], s[b + P1], s[b + P2]))
         self.run_end.note(t_ns, steps)
         return t_ns
 
-    def valid_voltage(self, axis: str, msg: Command) -> float | None:
+    def valid_voltage(self, axis: str, voltage: float) -> float | None:
         """The command's voltage (now held), or None if it is refused (logged).  The usual
         case is one comparison (false for NaN and outside 0-10 V, which take
-        :func:`check_voltage` for the refusal; the model checks again)."""
+        :func:`check_voltage` for the refusal; the model checks again).
+
+        :param voltage: the command's ``voltage`` field [V].
+        """
         try:
-            voltage = msg.voltage if 0.0 <= msg.voltage <= 10.0 else \
-                check_voltage(f'{valve_topic(axis)} voltage', msg.voltage)
+            if not 0.0 <= voltage <= 10.0:
+                voltage = check_voltage(f'{valve_topic(axis)} voltage', voltage)
         except CommandError as error:
             self.refused_commands += 1
             self.get_logger().error(f'refused command: {error}; valve {axis} holds '
@@ -216,8 +226,22 @@ class PlantNode(Node):
         return True
 
     def _on_valve(self, axis: str, data: bytes) -> None:
+        """A command (twice per lock-step step).  The usual case, a little-endian command
+        echoing this run's id, is one unpack of the run's compiled layout; anything else
+        takes the general decoding and the run checks of :meth:`_on_other_command`."""
         if self.finished or self.conflict:
             return
+        try:
+            head, _sec, _nanosec, strlen, raw, voltage, sec, nanosec = self._unpack_command(data)
+        except struct.error:
+            pass        # too short for this layout: the general path says why
+        else:
+            if raw == self._frame and strlen == self._frame_len and head == CDR_LE:
+                self.scheduler.on_valve(axis, sec * NS_PER_S + nanosec, voltage)
+                return
+        self._on_other_command(axis, data)
+
+    def _on_other_command(self, axis: str, data: bytes) -> None:
         try:
             msg = unpack_command(data)
         except WireError as error:
@@ -225,9 +249,9 @@ class PlantNode(Node):
             self.get_logger().error(f'refused command on {valve_topic(axis)}: {error}',
                                     throttle_duration_sec=1.0)
             return
-        # the usual case, our own run, is one comparison before _foreign's tests
+        # our own run (a layout the short path does not take), or another's
         if msg.frame_id == self.run_id or not self._foreign(axis, msg):
-            self.scheduler.on_valve(axis, msg)
+            self.scheduler.on_valve(axis, msg.state_stamp_ns, msg.voltage)
 
     # --- the end of a run -----------------------------------------------------------
     def summary(self) -> str:

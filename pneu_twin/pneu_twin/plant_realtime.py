@@ -28,7 +28,6 @@ delay plus the gap, the figure the timeout must exceed).
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -36,9 +35,6 @@ from pneu_control.contract import AXES, valve_topic
 from pneu_control.logic import VALVE_CENTRE_V
 
 from pneu_twin.plant_host import PlantHost
-
-if TYPE_CHECKING:
-    from pneu_control.wire import Command
 
 MAX_CATCH_UP = 20           # states published at most by one late tick
 ANSWER_MEMORY = 1000        # periods a state's publication time is kept for its answers
@@ -156,12 +152,12 @@ class RealtimeScheduler:
         self._published_at.pop(old, None)
         self._answered.pop(old, None)
 
-    def on_valve(self, axis: str, msg: Command) -> None:
-        """A command of ``axis``: its answer delay noted; held from now on if it answers
-        a published state no older than the timeout and its voltage is valid."""
+    def on_valve(self, axis: str, t_ns: int, voltage: float) -> None:
+        """A command of ``axis`` answering the state stamped ``t_ns`` [ns] with ``voltage``
+        [V]: its answer delay noted; held from now on if it answers a published state no
+        older than the timeout and its voltage is valid."""
         node = self._node
         now = time.monotonic()
-        t_ns = msg.state_stamp_ns
         sent = self._published_at.get(t_ns)
         if sent is not None:
             seen = self._answered.setdefault(t_ns, set())
@@ -181,7 +177,7 @@ class RealtimeScheduler:
                 f'{t_ns * 1e-9:.6f} s, {why} ({self._stale[axis]} so far)',
                 throttle_duration_sec=1.0)
             return      # the held command keeps its age
-        if node.valid_voltage(axis, msg) is None:
+        if node.valid_voltage(axis, voltage) is None:
             return      # refused: the held command keeps its age
         last = self._last_rx[axis]
         if last is not None and now - last > self._longest_gap_s[axis]:

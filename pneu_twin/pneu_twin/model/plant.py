@@ -99,6 +99,10 @@ class Plant:
     def reset(self) -> None:
         """Back to the initial state at t = 0."""
         self._state = initial_state(self.params)[None, :]
+        # the state vector itself, read-only, for the plant node's per-step read (no copy:
+        # read it, e.g. ``tolist``, before the next step overwrites it)
+        self.state_row = self._state[0]
+        self.state_row.flags.writeable = False
         self.mass_in_kg = np.zeros((1, 4))
         self.friction_work_j = np.zeros((1, 2))
         self.steps = 0
@@ -131,9 +135,13 @@ class Plant:
 
     def advance_period(self, voltage_a_v: float, voltage_b_v: float) -> None:
         """:meth:`step` without building the reading (the plant node reads the state
-        vector itself: issue 12, 11 us a step); the same checks."""
-        self._u[0, 0] = check_voltage('voltage_a', voltage_a_v)
-        self._u[0, 1] = check_voltage('voltage_b', voltage_b_v)
-        advance(self._state, self._p, self._u, self.period_s, self.n_sub, self.n_rest,
+        row itself: issue 12, 11 us a step); the same checks, a float within 0-10 V in
+        one comparison (NaN, anything else, takes :func:`check_voltage`)."""
+        u = self._u
+        u[0, 0] = voltage_a_v if type(voltage_a_v) is float and 0.0 <= voltage_a_v <= 10.0 \
+            else check_voltage('voltage_a', voltage_a_v)
+        u[0, 1] = voltage_b_v if type(voltage_b_v) is float and 0.0 <= voltage_b_v <= 10.0 \
+            else check_voltage('voltage_b', voltage_b_v)
+        advance(self._state, self._p, u, self.period_s, self.n_sub, self.n_rest,
                 self.mass_in_kg, self.friction_work_j)
         self.steps += 1
