@@ -8,9 +8,11 @@
    beside it (aims >= 0.6 of the raw round trip, >= 1.5x real time); steps/s from the
    plant's summary (one step = the plant's two states out, two commands back; counted
    from the first step, so start-up is left out); then the same nodes composed (``pneu launch
-   --composed``: one process, one executor), with the EventsExecutor and with the
-   SingleThreadedExecutor, without and with the recorder; aim >= 5x real time; beside
-   them the floor of a composed step (``graph_floor.py``: its callbacks, nothing else);
+   --composed``: one process, one executor) on the EventsExecutor three times, each
+   after the floor of a composed step (``graph_floor.py``: its callbacks, nothing
+   else), medians against the aim >= 5x real time; the twin's own work per step without
+   DDS (``graph_twin_work.py``); once with the recorder, once on the
+   SingleThreadedExecutor;
 3. real time: the same graph with the 1 ms wall-clock loop for 3 s; the plant's
    achieved period and the delay from a state's publication to the plant's receipt
    of the command answering it (p50/p99);
@@ -38,6 +40,10 @@ LOCKSTEP_RUNS = 2       # multi-process lock-step runs, each between two raw run
 REALTIME_S = 3.0
 REALTIME_TIMEOUT_S = 10.0
 DISCOVERY_TRIALS = 5
+
+# the composed part (this folder's graph_composed.py; this folder is on the path when a
+# script of it runs, directly or through run_all.py)
+from graph_composed import composed_figures, steps_per_s  # noqa: E402
 
 
 def pong() -> None:
@@ -106,36 +112,8 @@ def raw_round_trips() -> float:
     return float(re.search(r'rate ([\d.]+)', out).group(1))
 
 
-COMPOSED_AIM = 5.0     # x real time at 1 ms, lock-step, composed (issue 12)
 PROCESSES_AIM = 1.5    # x real time at 1 ms, lock-step, one process per node (issue 12)
 RAW_RATIO_AIM = 0.6    # lock-step steps/s over raw round trips/s, same run (issue 12)
-
-
-def run_composed(duration_s: float, executor: str, record: bool = False) -> str:
-    """A composed lock-step scenario (``pneu launch --composed``); the plant's summary line."""
-    import tempfile
-    with tempfile.TemporaryDirectory(prefix='bench-composed-') as folder:
-        args = [sys.executable, '-m', 'pneu_twin.cli', 'launch', '--composed', '--sim-time',
-                '--setpoint', '0.1', '--duration', str(duration_s), '--executor', executor]
-        if record:
-            args += ['--record', os.path.join(folder, 'bench.mcap')]
-        done = subprocess.run(args, capture_output=True, text=True, env=os.environ.copy(),
-                              timeout=600)
-    if done.returncode != 0:
-        raise RuntimeError(f'composed run failed ({done.returncode}):\n{done.stdout[-3000:]}')
-    return next(line for line in done.stdout.splitlines() if '[plant] lockstep summary' in line)
-
-
-def steps_per_s(line: str) -> float:
-    return float(re.search(r'([\d.]+) steps/s', line).group(1))
-
-
-def composed_floor() -> tuple[float, float]:
-    """(steps/s, CPU us/step) of graph_floor.py, in a child process."""
-    out = subprocess.run([sys.executable, os.path.join(os.path.dirname(__file__), 'graph_floor.py')],
-                         capture_output=True, text=True, env=os.environ.copy(), timeout=600).stdout
-    found = re.search(r'floor ([\d.]+) steps/s, ([\d.]+) us cpu/step', out)
-    return float(found.group(1)), float(found.group(2))
 
 
 def run_graph(sim_time: bool, duration_s: float, plant_parameters: dict | None = None) -> str:
@@ -259,20 +237,7 @@ def main(lockstep_only: bool = False) -> None:
         print(f'  {line.split("] ", 1)[-1]}')
     rate = sum(rates) / len(rates)
     raw = sum(raws) / len(raws)
-    floor, floor_cpu = composed_floor()
-    print(f'composed floor (graph_floor.py): {floor:.0f} steps/s, {floor_cpu:.0f} us cpu/step; '
-          f'load {os.getloadavg()[0]:.2f}', flush=True)
-    for executor in ('events', 'single'):
-        for record in (False, True):
-            line = run_composed(LOCKSTEP_S, executor, record)
-            composed = steps_per_s(line)
-            cpu = float(re.search(r'([\d.]+) us cpu/step', line).group(1))   # every node's
-            print(f'lock-step composed ({executor} executor{", with the recorder" if record else ""}): '
-                  f'{composed:.0f} steps/s = {composed / 1000:.2f} x real time at 1 ms '
-                  f'(aim >= {COMPOSED_AIM:g}x), {composed / rate:.2f}x the processes (mean), '
-                  f'{composed / raw:.2f} of the raw round trip (mean), {composed / floor:.2f} of '
-                  f'the floor; {cpu:.0f} us cpu/step = {cpu / floor_cpu:.2f}x the floor\'s; '
-                  f'load {os.getloadavg()[0]:.2f}', flush=True)
+    composed_figures(LOCKSTEP_S, rate, raw)
     if lockstep_only:
         return
     line = run_graph(False, REALTIME_S)

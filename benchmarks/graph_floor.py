@@ -1,4 +1,4 @@
-"""The floor of a composed lock-step step (run by bench_graph.py in a child process).
+"""The floor of a composed lock-step step (run by graph_composed.py for bench_graph.py).
 
 The composed graph's step without the twin's Python: one process, one context, one
 EventsExecutor, a 'plant' node publishing two CylinderState byte strings and two
