@@ -1,4 +1,4 @@
-"""The twin's own work in a composed lock-step step, without DDS (run by graph_composed.py for bench_graph.py).
+"""The twin's own work in a composed lock-step step, without DDS (for graph_composed.py).
 
 The real plant node and the two real controller nodes (one context, their parameters
 as ``pneu launch --sim-time`` gives them) with their callbacks called directly, in the
