@@ -11,7 +11,10 @@ Each message is packed and, in the usual little-endian case, unpacked by one
 :class:`struct.Struct` call: the layout depends only on the frame id's length, so
 one Struct per length is compiled once (:func:`_layout`) and the run id's text is
 decoded once (:func:`_frame_text`); 1-4 us per message less than field group by
-field group (benchmarks/bench_graph.py, issue 12).
+field group (benchmarks/bench_graph.py, issue 12).  The nodes' hot paths go one step
+further: with the layout of their run's frame id (:func:`state_struct`,
+:func:`command_struct`) they pack and unpack without these functions' calls, and fall
+back to them for anything that does not fit that layout.
 
 The layout (XCDR1 plain CDR, as rmw_fastrtps writes it): a 4-byte encapsulation
 header (second byte: 1 = little endian), then the fields aligned to their size
