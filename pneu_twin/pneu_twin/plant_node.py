@@ -161,9 +161,8 @@ class PlantNode(Node):
         self._stamp_origin_ns = self.get_clock().now().nanoseconds
 
     def publish_state(self) -> int:
-        """Publish the plant's current reading; returns its stamp [ns].  The hot path
-        (once per step): the state row in one ``tolist``, each message in one pack of
-        the run's compiled layout (the bytes of :func:`pneu_control.wire.pack_state`)."""
+        """Publish the current reading, return its stamp [ns]: the state row in one ``tolist``,
+        each message one pack of the run's layout (:func:`pneu_control.wire.pack_state`'s bytes)."""
         steps = self.plant.steps
         t_ns = self._stamp_origin_ns + steps * self.period_ns
         s = self.plant.state_row.tolist()
@@ -226,9 +225,8 @@ class PlantNode(Node):
         return True
 
     def _on_valve(self, axis: str, data: bytes) -> None:
-        """A command (twice per lock-step step).  The usual case, a little-endian command
-        echoing this run's id, is one unpack of the run's compiled layout; anything else
-        takes the general decoding and the run checks of :meth:`_on_other_command`."""
+        """A command.  The usual one (little endian, this run's id) is one unpack of the run's
+        layout; anything else takes the general decoding of :meth:`_on_other_command`."""
         if self.finished or self.conflict:
             return
         try:
@@ -249,7 +247,6 @@ class PlantNode(Node):
             self.get_logger().error(f'refused command on {valve_topic(axis)}: {error}',
                                     throttle_duration_sec=1.0)
             return
-        # our own run (a layout the short path does not take), or another's
         if msg.frame_id == self.run_id or not self._foreign(axis, msg):
             self.scheduler.on_valve(axis, msg.state_stamp_ns, msg.voltage)
 
