@@ -11,7 +11,10 @@ Each message is packed and, in the usual little-endian case, unpacked by one
 :class:`struct.Struct` call: the layout depends only on the frame id's length, so
 one Struct per length is compiled once (:func:`_layout`) and the run id's text is
 decoded once (:func:`_frame_text`); 1-4 us per message less than field group by
-field group (benchmarks/bench_graph.py, issue 12).
+field group (benchmarks/bench_graph.py, issue 12).  The nodes' hot paths go one step
+further: with the layout of their run's frame id (:func:`state_struct`,
+:func:`command_struct`) they pack and unpack without these functions' calls, and fall
+back to them for anything that does not fit that layout.
 
 The layout (XCDR1 plain CDR, as rmw_fastrtps writes it): a 4-byte encapsulation
 header (second byte: 1 = little endian), then the fields aligned to their size
@@ -24,7 +27,8 @@ import struct
 from typing import NamedTuple
 
 _LE = b'\x00\x01\x00\x00'         # encapsulation: CDR, little endian
-_NS = 1_000_000_000
+CDR_LE = _LE
+NS_PER_S = _NS = 1_000_000_000
 _HEAD = {'<': struct.Struct('<iII'), '>': struct.Struct('>iII')}   # sec, nanosec, strlen
 _STATE = {'<': struct.Struct('<dddd'), '>': struct.Struct('>dddd')}
 _VALVE = {'<': struct.Struct('<diI'), '>': struct.Struct('>diI')}  # voltage, state_stamp
@@ -89,6 +93,20 @@ def _frame_text(raw: bytes) -> str:
             _TEXTS.clear()
         _TEXTS[raw] = text
     return text
+
+
+def state_struct(frame: bytes) -> struct.Struct:
+    """The compiled little-endian layout of a whole ``CylinderState`` whose frame id is
+    ``frame`` (from :func:`frame_bytes`), for a hot path that packs or unpacks it in one
+    call: fields (:data:`CDR_LE`, sec, nanosec, len(frame), frame, position, velocity,
+    pressure_cap, pressure_rod); the bytes are those of :func:`pack_state`."""
+    return _layout(len(frame), _STATE_BODY)
+
+
+def command_struct(frame: bytes) -> struct.Struct:
+    """As :func:`state_struct`, for a ``ValveCommand``: fields (:data:`CDR_LE`, sec,
+    nanosec, len(frame), frame, voltage, state_stamp sec, state_stamp nanosec)."""
+    return _layout(len(frame), _VALVE_BODY)
 
 
 def frame_bytes(frame_id: str) -> bytes:
