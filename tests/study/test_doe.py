@@ -121,7 +121,8 @@ def test_a_failed_trial_is_reported_and_the_others_go_on(tmp_path):
 
 
 @pytest.mark.parametrize('args, fragment', [
-    (['--jobs', '0'], '--jobs 0 must be at least 1'),
+    (['--jobs', '0'], '--jobs 0 is outside the allowed range [1, 9]'),
+    (['--jobs', '10'], '--jobs 10 is outside the allowed range [1, 9]'),
     (['--duration', '-1'], '--duration -1.0 must be a positive number of seconds'),
 ])
 def test_bad_options_exit_2_with_one_line(args, fragment, tmp_path):

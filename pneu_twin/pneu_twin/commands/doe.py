@@ -28,6 +28,8 @@ from typing import TYPE_CHECKING
 
 from pneu_twin.commands.usage import UsageError
 
+MAX_JOBS = 9    # the L9's trials: more jobs than trials would only idle
+
 if TYPE_CHECKING:
     from pneu_twin.study.doe_workers import WorkerPool
 
@@ -38,8 +40,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--out', type=Path, default=DEFAULT_OUT, metavar='DIR',
                         help=f'study folder (default {DEFAULT_OUT}); reused to resume')
     parser.add_argument('--json', action='store_true', help='print study.json instead of the report')
-    parser.add_argument('--jobs', type=int, default=1, metavar='N',
-                        help='trials run in parallel (default 1); each graph is one process')
+    parser.add_argument('--jobs', type=int, default=None, metavar='N',
+                        help='trials run in parallel (default: the CPUs available, at most '
+                             f'{MAX_JOBS}); each graph is one process; the same results')
     parser.add_argument('--processes', action='store_true',
                         help='run each graph as one process per node (as `make demo`) instead '
                              'of composed in one process; the same bags')
@@ -78,8 +81,12 @@ def _trial_numbers(text: str | None) -> tuple[int, ...] | None:
 
 def _check_options(args: argparse.Namespace) -> None:
     """The options' own ranges (cheap: before anything starts)."""
-    if args.jobs < 1:
-        raise UsageError(f'--jobs {args.jobs} must be at least 1')
+    if args.jobs is None:
+        # one graph per core: the trials' results do not depend on it (tested), only the time
+        from pneu_twin.calibration.sim_pool import available_cpus
+        args.jobs = min(available_cpus(), MAX_JOBS)
+    if not 1 <= args.jobs <= MAX_JOBS:
+        raise UsageError(f'--jobs {args.jobs} is outside the allowed range [1, {MAX_JOBS}]')
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise UsageError(f'--duration {args.duration!r} must be a positive number of seconds')
     if not math.isfinite(args.setpoint) or args.setpoint <= 0:
