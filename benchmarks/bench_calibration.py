@@ -237,8 +237,10 @@ def main(argv: list[str] | None = None) -> int:
     for p in result.parameters:
         print(f'  {p.describe()}')
     for item in result.items:
+        twin_s = item.figures['simulated_settling_time_s']
+        twin_text = 'not settled' if twin_s is None else f'{twin_s:.3f} s'
         print(f'  {item.label}: observed {item.figures["observed_settling_time_s"]:.2f} s, '
-              f'twin {item.figures["simulated_settling_time_s"]}, residual {item.residuals[0]:+.3f}')
+              f'twin {twin_text}, residual {item.residuals[0]:+.3f}')
     print(f'paper  : rank(S/N delta) {paper["sn_rank"]}, optimum {paper["optimal_levels"]}')
     if twin is None:
         print('twin   : some trials do not settle: no Taguchi analysis')
