@@ -15,6 +15,7 @@ import numpy as np
 import psutil
 import pytest
 
+from pneu_control.contract import RUN_END_TOPIC, STATE_A_TOPIC
 from pneu_twin.bag import read_run
 from pneu_twin.model.closed_loop import StepScenario
 from pneu_twin.model.params import load_params
@@ -122,12 +123,14 @@ def test_a_worker_killed_mid_trial_fails_that_trial_and_the_next_runs(tmp_path):
     _wait_for(lambda: not _running(orphan), 30, 'the orphaned child to end')
 
 
-def test_ctrl_c_stops_pneu_doe_and_its_workers(tmp_path):
+def _interrupt_doe(tmp_path, trials: str, ready) -> None:
+    """Start `pneu doe` with one job on ``trials`` (60 s each), Ctrl-C it once ``ready()``
+    holds: it exits 130 and every process it started ends."""
     command = [sys.executable, '-m', 'pneu_twin.cli', 'doe', '--out', str(tmp_path),
-               '--trials', '1', '--duration', '60', '--jobs', '1']
+               '--trials', trials, '--duration', '60', '--jobs', '1']
     doe = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
-        _wait_for(lambda: _log_says(tmp_path / 'trial-1.log', STARTED), 180, 'the run to start')
+        ready()
         family = psutil.Process(doe.pid).children(recursive=True)
         assert family, 'no worker process'
         doe.send_signal(signal.SIGINT)
@@ -136,7 +139,13 @@ def test_ctrl_c_stops_pneu_doe_and_its_workers(tmp_path):
         if doe.poll() is None:
             doe.kill()
     _wait_for(lambda: not any(_running(p) for p in family), 30, 'the workers to end')
-    assert '[recorder] wrote' in (tmp_path / 'trial-1.log').read_text()
+
+
+def test_ctrl_c_stops_pneu_doe_and_its_workers(tmp_path):
+    log = tmp_path / 'trial-1.log'
+    _interrupt_doe(tmp_path, '1', lambda: _wait_for(lambda: _log_says(log, STARTED), 180,
+                                                    'the run to start'))
+    assert '[recorder] wrote' in log.read_text()
     assert not (tmp_path / 'trial-1.result.json').exists()
 
 
@@ -156,24 +165,17 @@ def test_ctrl_c_with_a_trial_stepping_and_the_next_gated_leaves_both_bags_closed
     """One job, two trials: the worker holds the second, started up and gated, while
     the first steps.  Ctrl-C stops both: exit 130, each bag closed with its run-end
     record, and the gated one has no state (its plant never stepped)."""
-    command = [sys.executable, '-m', 'pneu_twin.cli', 'doe', '--out', str(tmp_path),
-               '--trials', '1,2', '--duration', '60', '--jobs', '1']
     logs = [tmp_path / f'trial-{n}.log' for n in (1, 2)]
-    doe = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    try:
+
+    def both_up() -> None:
         _wait_for(lambda: any(_log_says(log, STARTED) for log in logs), 180, 'a run to start')
         _wait_for(lambda: all(_log_says(log, 'published (latched)') for log in logs), 60,
                   'the second graph to start up')
-        family = psutil.Process(doe.pid).children(recursive=True)
-        doe.send_signal(signal.SIGINT)
-        assert doe.wait(60) == 130, doe.stderr.read()
-    finally:
-        if doe.poll() is None:
-            doe.kill()
-    _wait_for(lambda: not any(_running(p) for p in family), 30, 'the workers to end')
+
+    _interrupt_doe(tmp_path, '1,2', both_up)
     counts = [_bag_messages(tmp_path / f'trial-{n}.mcap') for n in (1, 2)]
-    stepped = [c.get('/pneu/a/state', 0) for c in counts]
+    stepped = [c.get(STATE_A_TOPIC, 0) for c in counts]
     assert sorted(stepped)[0] == 0 and sorted(stepped)[1] > 0, stepped   # one ran, one gated
-    assert all(c.get('/pneu/plant/run_end') == 1 for c in counts), counts
+    assert all(c.get(RUN_END_TOPIC) == 1 for c in counts), counts
     assert all('[recorder] wrote' in log.read_text() for log in logs)
     assert not any((tmp_path / f'trial-{n}.result.json').exists() for n in (1, 2))
