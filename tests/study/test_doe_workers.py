@@ -124,10 +124,12 @@ def test_a_worker_killed_mid_trial_fails_that_trial_and_the_next_runs(tmp_path):
 
 
 def _interrupt_doe(tmp_path, trials: str, ready) -> None:
-    """Start `pneu doe` with one job on ``trials`` (60 s each), Ctrl-C it once ``ready()``
-    holds: it exits 130 and every process it started ends."""
+    """Start `pneu doe` with one job on ``trials``, Ctrl-C it once ``ready()`` holds: it
+    exits 130 and every process it started ends.  Each trial is 600 s of sim time: the
+    composed graph steps at 4-10x real time, and a 60 s trial once ran to its end (16 s)
+    between the test's ready and the stop under a busy-loop suite."""
     command = [sys.executable, '-m', 'pneu_twin.cli', 'doe', '--out', str(tmp_path),
-               '--trials', trials, '--duration', '60', '--jobs', '1']
+               '--trials', trials, '--duration', '600', '--jobs', '1']
     doe = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         ready()
@@ -146,7 +148,7 @@ def test_ctrl_c_stops_pneu_doe_and_its_workers(tmp_path):
     _interrupt_doe(tmp_path, '1', lambda: _wait_for(lambda: _log_says(log, STARTED), 180,
                                                     'the run to start'))
     assert '[recorder] wrote' in log.read_text()
-    assert not (tmp_path / 'trial-1.result.json').exists()
+    assert not (tmp_path / 'trial-1.result.json').exists(), log.read_text()[-3000:]
 
 
 def _bag_messages(path) -> dict[str, int]:
