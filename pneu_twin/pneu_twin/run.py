@@ -75,6 +75,8 @@ class Run:
         bag without the recorder's record); a simulation loses nothing (``{}``).
     :param end_records: a recording's end-of-run records of the plant (RunEnd columns,
         empty when it has none); None for a run that is not a recording (a simulation).
+    :param run_ids: per axis (``'a'``, ``'b'``), the plant's run id on the last state of a
+        recording (its ``header.frame_id``; None or empty when it carries none).
     """
 
     a: AxisSeries
@@ -87,6 +89,7 @@ class Run:
     notes: tuple[str, ...] = ()
     losses: dict[str, Any] | None = field(default_factory=dict)
     end_records: dict[str, np.ndarray] | None = None
+    run_ids: dict[str, str | None] | None = None
 
     def total_position_m(self) -> tuple[np.ndarray, np.ndarray]:
         """Total position X = x_a + x_b [m] on A's time base (B linearly interpolated).

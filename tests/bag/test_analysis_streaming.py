@@ -43,6 +43,9 @@ def test_bulk_decoder_equals_mcap_ros2_on_every_message_of_the_demo_bag():
             values = {}
             if hasattr(ros, 'header'):
                 values['stamp_ns'] = _ns(ros.header.stamp)
+                columns['_last_frame_id'] = ros.header.frame_id
+                if hasattr(ros, 'states_a'):        # RunEnd's run id, each record's
+                    values['run_id'] = ros.header.frame_id
             if hasattr(ros, 'clock'):
                 values['clock_ns'] = _ns(ros.clock)
             if hasattr(ros, 'state_stamp'):
@@ -61,6 +64,7 @@ def test_bulk_decoder_equals_mcap_ros2_on_every_message_of_the_demo_bag():
     for topic, data in contents.topics.items():
         theirs = expected[topic]
         assert data.log_time_ns.tolist() == theirs.pop('_log'), topic
+        assert data.last_frame_id == theirs.pop('_last_frame_id', None), topic
         assert set(theirs) == set(data.columns), topic
         for name, values in theirs.items():
             ours = data.columns[name]

@@ -87,6 +87,47 @@ def test_several_records_use_the_latest_and_say_so():
     assert tail.status == COMPLETE and '2 end-of-run records in the bag' in tail.line
 
 
+def test_the_record_of_the_last_states_run_is_used():
+    # a recording over two runs: the first ran longer, so its record has the later stamp
+    columns = record(count=2)
+    columns['stamp_ns'][0] = columns['last_state_a_ns'][0] = LAST_NS + 5_000_000
+    columns['last_state_b_ns'][0] = LAST_NS + 5_000_000
+    columns['run_id'] = np.array(['run-one', 'run-two'], dtype=object)
+    full = {'a': (N, LAST_NS / 1e9), 'b': (N, LAST_NS / 1e9)}
+    ours = check_tail(columns, full, run_ids={'a': 'run-two', 'b': 'run-two'})
+    assert ours.status == COMPLETE and 'the latest of this run is used' in ours.line
+    # by stamp alone (no run ids known) the other run's record is taken and refused
+    assert check_tail(columns, full).status == NOT_VERIFIABLE
+
+
+def test_no_record_of_the_states_run_is_not_verifiable():
+    columns = record()
+    columns['run_id'] = np.array(['run-one'], dtype=object)
+    full = {'a': (N, LAST_NS / 1e9), 'b': (N, LAST_NS / 1e9)}
+    # the counts and stamps agree, yet the record is another run's: not this run's tail
+    tail = check_tail(columns, full, run_ids={'a': 'run-two', 'b': 'run-two'})
+    assert tail.status == NOT_VERIFIABLE
+    assert 'no end-of-run record of plant run run-two' in tail.line and 'run-one' in tail.line
+    mixed = check_tail(columns, full, run_ids={'a': 'run-one', 'b': 'run-two'})
+    assert mixed.status == NOT_VERIFIABLE and 'B\'s of run run-two' in mixed.line
+    # states without a run id (a client that claims none, an old bag): by stamp
+    assert check_tail(columns, full, run_ids={'a': '', 'b': ''}).status == COMPLETE
+
+
+def test_a_bag_with_another_runs_record_is_not_verifiable_both_ways(tmp_path):
+    source = tmp_path / 'states.mcap'
+    write_synthetic_run(source, duration_s=DURATION_S, steps=((0.5, 0.1),), tau_s=0.1,
+                        run_id='run-two')
+    for record_of, status in (('run-two', COMPLETE), ('run-one', NOT_VERIFIABLE)):
+        path = with_record(source, tmp_path / f'{record_of}.mcap', N, run_id=record_of)
+        run = read_run(path)
+        assert run.run_ids == {'a': 'run-two', 'b': 'run-two'}
+        assert list(run.end_records['run_id']) == [record_of]
+        whole, streamed = analyse_run(run), analyse_bag(path)
+        assert whole.tail.status == streamed.tail.status == status, record_of
+        assert whole.to_json() == streamed.to_json()
+
+
 @pytest.fixture(scope='module')
 def bag(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp('tail') / 'run.mcap'
@@ -94,8 +135,10 @@ def bag(tmp_path_factory) -> Path:
     return path
 
 
-def with_record(source: Path, target: Path, keep_states: int, states: int = N) -> Path:
-    """``source`` copied with its first ``keep_states`` states per axis and one RunEnd."""
+def with_record(source: Path, target: Path, keep_states: int, states: int = N,
+                run_id: str = '') -> Path:
+    """``source`` copied with its first ``keep_states`` states per axis and one RunEnd
+    (of plant run ``run_id``)."""
     with open(source, 'rb') as stream, BagWriter(target) as writer:
         topics = set()
         for _s, channel, message in make_reader(stream).iter_messages(log_time_order=True):
@@ -108,7 +151,7 @@ def with_record(source: Path, target: Path, keep_states: int, states: int = N) -
             writer.write(channel.topic, message.data, message.log_time)
         writer.add_topic(RUN_END_TOPIC)
         writer.write(RUN_END_TOPIC, cdr.encode_message(cdr.RUN_END, {
-            'header.stamp.sec': 2, 'header.stamp.nanosec': 999_000_000, 'states_a': states,
+            'header.frame_id': run_id, 'header.stamp.sec': 2, 'header.stamp.nanosec': 999_000_000, 'states_a': states,
             'states_b': states, 'period': 1e-3, 'last_state_a.sec': 2,
             'last_state_a.nanosec': 999_000_000, 'last_state_b.sec': 2,
             'last_state_b.nanosec': 999_000_000, 'ended': 2}), LAST_NS + 1)

@@ -58,7 +58,7 @@ def write_synthetic_run(path: str | os.PathLike[str], *, duration_s: float,
                         tau_s: float = 0.1, compression: str = 'zstd',
                         chunk_size_bytes: int = 1024 * 1024, overwrite: bool = False,
                         batch_s: float = 10.0,
-                        unrecorded_totals: Sequence[int] = ()) -> SyntheticRun:
+                        unrecorded_totals: Sequence[int] = (), run_id: str = '') -> SyntheticRun:
     """Write a run of both cylinders following ``steps`` of the total setpoint.
 
     States are written in batches of ``batch_s`` so memory stays flat for long runs;
@@ -69,6 +69,7 @@ def write_synthetic_run(path: str | os.PathLike[str], *, duration_s: float,
     :param rate_hz: state rate per cylinder [Hz].
     :param steps: (time [s], total setpoint X [m]) of each setpoint message.
     :param tau_s: first-order time constant of both cylinders [s].
+    :param run_id: ``header.frame_id`` of the states (the plant's run id).
     :param unrecorded_totals: indices into ``steps`` whose ``/pneu/setpoint`` sample is
         left out (only the splitter's answers are written, as when the client left
         before the recorder matched it).
@@ -95,7 +96,7 @@ def write_synthetic_run(path: str | os.PathLike[str], *, duration_s: float,
                 encoded[topic] = cdr.encode_columns(cdr.CYLINDER_STATE, {
                     'stamp_ns': stamps, 'position': x, 'velocity': v,
                     'pressure_cap': 3e5 + 2e5 * np.tanh(v * 10.0),
-                    'pressure_rod': 3e5 - 2e5 * np.tanh(v * 10.0)})
+                    'pressure_rod': 3e5 - 2e5 * np.tanh(v * 10.0)}, frame_id=run_id)
             for i, stamp in enumerate(stamps.tolist()):
                 while pending and pending[0][0] * 1e9 <= stamp:
                     _write_setpoints(writer, pending.pop(0))

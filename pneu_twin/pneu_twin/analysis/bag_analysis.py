@@ -40,6 +40,7 @@ class _Feed:
         self.seen: set[str] = set()
         self.setpoints: dict[str, list[TopicData]] = {topic: [] for topic in _SETPOINT_OF}
         self.end_records: list[dict[str, np.ndarray]] = []    # the plant's, as they come
+        self.run_ids: dict[str, str | None] = {}       # per axis, its last state's run id
 
     def setpoint_data(self, topic: str) -> TopicData | None:
         """Every sample of a setpoint topic fed so far, in one (None: none)."""
@@ -60,6 +61,7 @@ class _Feed:
             self.analysis.add_setpoints(_SETPOINT_OF[topic], events.t_s, events.position_m)
             return
         axis = _AXIS_OF[topic]
+        self.run_ids[axis] = data.last_frame_id
         stamps = data.columns['stamp_ns']
         stamped = bool(np.any(stamps))
         by_stamp = self.by_stamp.setdefault(topic, stamped)
@@ -96,7 +98,8 @@ def analyse_bag(path: str | os.PathLike[str], band: float = DEFAULT_BAND) -> Run
         records = {name: np.concatenate([r[name] for r in feed.end_records])
                    for name in feed.end_records[0]} if feed.end_records else {}
         result = analysis.finish(losses=contents.losses, truncated=contents.truncated,
-                                 source=str(path), notes=contents.notes, end_records=records)
+                                 source=str(path), notes=contents.notes, end_records=records,
+                                 run_ids=feed.run_ids)
         if analysis.changes is None or len(analysis.changes.t_s) == 0:
             raise BagError(f'{path}: the setpoint on {SETPOINT_TOPIC} never changes, '
                            'so no step to analyse')

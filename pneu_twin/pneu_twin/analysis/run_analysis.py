@@ -297,4 +297,4 @@ def analyse_run(run: Run, band: float = DEFAULT_BAND) -> RunAnalysis:
     return with_tail(RunAnalysis(tuple(steps), band=band, truncated=run.truncated,
                                  source=run.source, notes=(*run.notes, *loss_notes),
                                  losses=run.losses, origin_s=first_sample),
-                     run.end_records, recorded_ends(run.a.t_s, run.b.t_s))
+                     run.end_records, recorded_ends(run.a.t_s, run.b.t_s), run.run_ids)

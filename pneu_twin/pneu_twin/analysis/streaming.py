@@ -203,11 +203,13 @@ class StreamingAnalysis:
     # -- the end ------------------------------------------------------------------
     def finish(self, *, losses: dict[str, Any] | None, truncated: bool = False, source: str = '',
                notes: tuple[str, ...] = (),
-               end_records: dict[str, np.ndarray] | None = None) -> RunAnalysis:
+               end_records: dict[str, np.ndarray] | None = None,
+               run_ids: dict[str, str | None] | None = None) -> RunAnalysis:
         """Analyse the last step and put the run-wide lines in every step.
 
         :param losses: the recorder's per-topic counts, None when unknown.
         :param end_records: a recording's RunEnd columns (:mod:`.tail`); None: no recording.
+        :param run_ids: per axis, the run id of the last state (:func:`.tail.check_tail`).
         :raises NotStreamable: when the run's periods judge a spacing otherwise than
             the streaming did (the caller analyses the whole run).
         """
@@ -227,4 +229,4 @@ class StreamingAnalysis:
                     for name, axis in self.axes.items()}
         return with_tail(RunAnalysis(steps, band=self.band, truncated=truncated, source=source,
                                      notes=(*notes, *loss_notes), losses=losses, origin_s=first),
-                         end_records, recorded)
+                         end_records, recorded, run_ids)

@@ -15,8 +15,15 @@ number of states and the stamp of the last one.  Three answers, one per bag:
   overruns may have left some unpublished), and no more than the states not in the
   bag;
 - ``not verifiable``: no end-of-run record (a run killed, an old bag, a plant that
-  does not publish one, like a real rig), or one that does not describe these states
-  (a recorded state later than its last one: another run's record).
+  does not publish one, like a real rig), none of the run the last states are of, or
+  one that does not describe these states (a recorded state later than its last one).
+
+Which record: the plant's run id is the ``header.frame_id`` of its states and of its
+record.  When the bag's last states carry one, only a record of that run describes
+them (a recording that spans two runs holds two records, and a sim-time run's stamps
+restart at zero, so the latest stamp need not be the last run's); the latest of those
+by stamp is used.  Without run ids (old bags, states without one) it is the latest
+record by stamp, checked against the states' counts and stamps as above.
 
 How the figures behave on an incomplete tail (:func:`cut_figures`): the last step ends
 at the last recorded state, not at the run's end, so what is judged against the end
@@ -75,17 +82,40 @@ class TailCheck:
                 'missing_exact': self.missing_exact}
 
 
+def _chosen_record(records: Mapping[str, np.ndarray],
+                   run_ids: Mapping[str, str | None] | None) -> tuple[int | None, str]:
+    """(the record to use or None, why none); module docstring, "Which record"."""
+    stamps = np.asarray(records['stamp_ns'])
+    ids = {run_ids[axis] for axis in AXES} if run_ids else set()
+    if 'run_id' not in records or not all(ids) or not ids:
+        return int(np.argmax(stamps)), ''
+    if len(ids) > 1:
+        return None, (f'tail not verifiable: A\'s last state is of plant run {run_ids["a"]}, '
+                      f'B\'s of run {run_ids["b"]}')
+    (run,) = ids
+    mine = np.flatnonzero(np.asarray(records['run_id']) == run)
+    if len(mine) == 0:
+        theirs = ', '.join(sorted({str(r) or "(none)" for r in records['run_id']}))
+        return None, (f'tail not verifiable: no end-of-run record of plant run {run}, '
+                      f'the run of the last states (the bag\'s {len(stamps)} are of run '
+                      f'{theirs})')
+    return int(mine[np.argmax(stamps[mine])]), ''
+
+
 def check_tail(records: Mapping[str, np.ndarray], recorded: Mapping[str, tuple[int, float | None]],
-               origin_s: float = 0.0, lost: Mapping[str, int | None] | None = None) -> TailCheck:
+               origin_s: float = 0.0, lost: Mapping[str, int | None] | None = None,
+               run_ids: Mapping[str, str | None] | None = None) -> TailCheck:
     """Compare the plant's end-of-run record with the states of a bag.
 
-    :param records: the bag's RunEnd columns (:data:`pneu_twin.bag.cdr.COLUMNS`), one
-        entry per record, possibly none; the latest (by stamp) is used.
+    :param records: the bag's RunEnd columns (:data:`pneu_twin.bag.cdr.COLUMNS`, and
+        ``run_id``), one entry per record, possibly none; which is used: module docstring.
     :param recorded: per axis (``'a'``, ``'b'``): (distinct states in the bag, the last
         one's time [s] or None).
     :param origin_s: subtracted from times shown (the start of a wall-clock bag).
     :param lost: per axis, the states the recorder counted lost (sequence gaps, all
         before its last state), None where unknown: with it the tail count is exact.
+    :param run_ids: per axis, the run id (``header.frame_id``) of the last state in the
+        bag; None (or empty ids): not known, the record is chosen by stamp.
     """
     counts = {axis: int(recorded[axis][0]) for axis in AXES}
     stamps = np.asarray(records.get('stamp_ns', np.zeros(0)))
@@ -93,9 +123,12 @@ def check_tail(records: Mapping[str, np.ndarray], recorded: Mapping[str, tuple[i
         return TailCheck(NOT_VERIFIABLE, 'tail not verifiable: no end-of-run record (a run '
                          'killed, an old bag, or a plant that does not publish one, like a '
                          'real rig)', recorded=counts)
-    k = int(np.argmax(stamps))
-    several = (f' [{len(stamps)} end-of-run records in the bag: the latest is used]'
-               if len(stamps) > 1 else '')
+    k, why_none = _chosen_record(records, run_ids)
+    if k is None:
+        return TailCheck(NOT_VERIFIABLE, why_none, recorded=counts)
+    several = (f' [{len(stamps)} end-of-run records in the bag: '
+               f'{"the latest of this run" if "run_id" in records and run_ids else "the latest"}'
+               ' is used]' if len(stamps) > 1 else '')
     period_s = float(records['period'][k])
     ended = ENDED.get(int(records['ended'][k]), f'ended code {int(records["ended"][k])}')
     published = {axis: int(records[f'states_{axis}'][k]) for axis in AXES}
@@ -179,11 +212,13 @@ def recorded_ends(t_a_s: np.ndarray, t_b_s: np.ndarray) -> dict[str, tuple[int, 
 
 
 def with_tail(analysis: Any, records: Mapping[str, np.ndarray] | None,
-              recorded: Mapping[str, tuple[int, float | None]]) -> Any:
+              recorded: Mapping[str, tuple[int, float | None]],
+              run_ids: Mapping[str, str | None] | None = None) -> Any:
     """``analysis`` (a :class:`~.run_analysis.RunAnalysis`) with its tail check; on an
     incomplete tail its last step's figures cut (:func:`cut_figures`) and warned.
 
     :param records: the bag's RunEnd columns; None: not a recording (unchanged).
+    :param run_ids: per axis, the run id of the bag's last state (:func:`check_tail`).
     """
     if records is None:
         return analysis
@@ -191,7 +226,7 @@ def with_tail(analysis: Any, records: Mapping[str, np.ndarray] | None,
     losses = analysis.losses or {}
     lost = {axis: getattr(losses.get(topic), 'lost', None)
             for axis, topic in (('a', STATE_A_TOPIC), ('b', STATE_B_TOPIC))}
-    tail = check_tail(records, recorded, origin, lost)
+    tail = check_tail(records, recorded, origin, lost, run_ids)
     steps = analysis.steps
     if tail.status == INCOMPLETE and steps:
         last = steps[-1]

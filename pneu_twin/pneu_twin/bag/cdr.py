@@ -170,6 +170,24 @@ def decode_columns(msgtype: str, payloads: Sequence[bytes]) -> dict[str, np.ndar
     return out
 
 
+def _frame_id(data: bytes | memoryview, strlen: int) -> str:
+    raw_id = bytes(data[STRLEN_OFFSET + 4:STRLEN_OFFSET + 4 + strlen])
+    return raw_id.split(b'\0', 1)[0].decode('utf-8', errors='replace')
+
+
+def frame_id(msgtype: str, data: bytes | memoryview) -> str | None:
+    """``header.frame_id`` of one message (the plant's run id on states and RunEnd);
+    None for a type without a Header (Clock).
+
+    :raises CdrError: on an unknown type or a malformed payload.
+    """
+    serialized_size(msgtype, data)
+    if msgtype == CLOCK:
+        return None
+    (strlen,) = struct.unpack_from(byte_order(data) + 'I', data, STRLEN_OFFSET)
+    return _frame_id(data, strlen)
+
+
 def decode_message(msgtype: str, data: bytes | memoryview) -> dict[str, object]:
     """Decode one message into ``{ROS field path: value}``, frame_id included.
 
@@ -184,9 +202,8 @@ def decode_message(msgtype: str, data: bytes | memoryview) -> dict[str, object]:
     if msgtype == CLOCK:
         return {'clock.sec': sec, 'clock.nanosec': nanosec}
     (strlen,) = struct.unpack_from(endian + 'I', data, STRLEN_OFFSET)
-    raw_id = bytes(data[STRLEN_OFFSET + 4:STRLEN_OFFSET + 4 + strlen])
     out: dict[str, object] = {'header.stamp.sec': sec, 'header.stamp.nanosec': nanosec,
-                              'header.frame_id': raw_id.split(b'\0', 1)[0].decode('utf-8')}
+                              'header.frame_id': _frame_id(data, strlen)}
     offset = first_double_offset(strlen)
     if msgtype == RUN_END:
         for name, code, at in RUN_END_TAIL:

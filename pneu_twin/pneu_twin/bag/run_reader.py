@@ -115,7 +115,9 @@ def read_run(path: str | os.PathLike[str]) -> Run:
               setpoint=setpoint, setpoint_a=setpoint_events(a), setpoint_b=setpoint_events(b),
               truncated=contents.truncated, source=str(path), notes=notes,
               losses=contents.losses,
-              end_records=end_records(contents.topics.get(RUN_END_TOPIC)))
+              end_records=end_records(contents.topics.get(RUN_END_TOPIC)),
+              run_ids={'a': contents.topics[STATE_A_TOPIC].last_frame_id,
+                       'b': contents.topics[STATE_B_TOPIC].last_frame_id})
     if len(run.setpoint.t_s) == 0:
         raise BagError(f'{path}: no setpoint on {SETPOINT_TOPIC}{cut}, so no step to analyse')
     if len(run.setpoint_changes().t_s) == 0:
