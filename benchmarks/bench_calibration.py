@@ -49,7 +49,7 @@ from pathlib import Path
 
 from pneu_twin.calibration import (FitOptions, calibrate, resolve_free,
                                    table_reference_from_csv)
-from pneu_twin.calibration.settling import BASELINE_ENV
+from pneu_twin.calibration.settling import analysis_path
 from pneu_twin.calibration.sim_pool import available_cpus
 from pneu_twin.commands.calibrate import DEFAULT_MIN_TRIAL_STEP
 from pneu_twin.engine.executors import InProcessExecutor, dask_executor
@@ -89,7 +89,9 @@ def timed_fit(name, reference, base, free, options, executor, jobs):
           f'(this process and its pool; {jobs} job(s)); load average {load:.1f} '
           f'before, {os.getloadavg()[0]:.1f} after; RMS {result.rms:.6f} s', flush=True)
     for stage in result.stages:
-        print(f'  {stage.name:9s} {stage.simulations:4d} simulations {stage.wall_time_s:6.1f} s wall')
+        busy = stage.cpu_time_s / stage.wall_time_s if stage.wall_time_s > 0 else 0.0
+        print(f'  {stage.name:9s} {stage.simulations:4d} simulations {stage.wall_time_s:6.2f} s '
+              f'wall {stage.cpu_time_s:6.2f} s CPU ({busy:.2f} cores busy)')
     return result, wall, cpu
 
 
@@ -179,12 +181,9 @@ def main(argv: list[str] | None = None) -> int:
                               min_trial_step=DEFAULT_MIN_TRIAL_STEP)
 
     def run_baseline():
-        os.environ[BASELINE_ENV] = 'analysis'   # the old residual path, for the baseline only
-        try:
+        with analysis_path():   # the old residual path, for the baseline only
             return timed_fit('baseline', reference, base, free, FitOptions(**budget),
                              InProcessExecutor(), 1)
-        finally:
-            os.environ.pop(BASELINE_ENV, None)
 
     def run_fast():
         return timed_fit('fast', reference, base, free, fast_options, InProcessExecutor(),

@@ -4,12 +4,17 @@ run analysis, and the Jacobian simulated ahead in the profiles' batch against on
 simulated when asked."""
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
 from pneu_twin.calibration import apply_values, resolve_free, table_reference
 from pneu_twin.calibration.residuals import Evaluator, jacobian_points
-from pneu_twin.calibration.settling import BASELINE_ENV, total_settling_time_s
+from pneu_twin.calibration.settling import (BASELINE_ENV, analysis_path, analysis_path_on,
+                                            total_settling_time_s)
 from pneu_twin.model.closed_loop import StepScenario, settling_time_s, simulate_batch
 from pneu_twin.model.params import load_params
 from pneu_twin.study.sizes import sized_params
@@ -56,8 +61,20 @@ def test_other_steps_go_through_the_run_analysis(monkeypatch):
     step = simulate_batch([params], StepScenario(setpoint_m=0.1, duration_s=0.5))[0]
     total_settling_time_s(step, 0.02)
     assert calls == []
-    monkeypatch.setenv(BASELINE_ENV, 'analysis')
-    assert total_settling_time_s(step, 0.02) == 1.0 and calls == [0.02]
+    with analysis_path():
+        assert total_settling_time_s(step, 0.02) == 1.0 and calls == [0.02]
+    assert not analysis_path_on()
+    total_settling_time_s(step, 0.02)
+    assert calls == [0.02]
+
+
+def test_the_baseline_switch_is_read_from_the_environment_once_at_import():
+    probe = ('import os; from pneu_twin.calibration import settling as s; a = s.analysis_path_on(); '
+             f'os.environ.pop({BASELINE_ENV!r}); print(a, s.analysis_path_on())')
+    for value, expected in (('analysis', 'True True'), ('other', 'False False')):
+        out = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
+                             env={**os.environ, BASELINE_ENV: value}, check=True, timeout=120)
+        assert out.stdout.split() == expected.split()
 
 
 def test_jacobian_simulated_ahead_is_the_one_simulated_when_asked():

@@ -57,7 +57,7 @@ from .fit_result import CalibrationResult, StageClock, StartResult
 from .fit_summary import profiles_around, summarise
 from .free import FreeParameter
 from .reference_data import Reference
-from .sim_pool import simulation_pool
+from .sim_pool import cpu_time_s, simulation_pool
 
 # Finite-difference step in unit coordinates, per reference kind: a settling time is
 # piecewise constant, so the step must span several plateaus (5 % of the bounds);
@@ -156,7 +156,7 @@ def calibrate(reference: Reference, base: PlantParams, free: Sequence[FreeParame
 def _calibrate(reference: Reference, base: PlantParams, free: Sequence[FreeParameter],
                options: FitOptions, executor: Any) -> CalibrationResult:
     began = time.perf_counter()
-    stages = StageClock()
+    stages = StageClock(cpu_time_s)
     free = tuple(free)
     n = len(free)
     evaluate = EngineEvaluator(reference, base, free, executor)

@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -129,42 +130,48 @@ class Stage:
     :param name: the stage.
     :param simulations: closed-loop runs it simulated.
     :param wall_time_s: its wall time [s].
+    :param cpu_time_s: CPU time of this process and of the simulation pool's workers
+        in it [s] (over ``wall_time_s``: how many cores it kept busy).
     """
 
     name: str
     simulations: int
     wall_time_s: float
+    cpu_time_s: float = 0.0
 
 
 class StageClock:
     """Times the stages of one fit, run one after another (:class:`Stage`)."""
 
-    def __init__(self) -> None:
+    def __init__(self, cpu_time_s: Callable[[], float] = time.process_time) -> None:
+        """:param cpu_time_s: the CPU clock [s] the stages are charged by."""
+        self._cpu = cpu_time_s
         self._order: list[str] = []
         self._figures: dict[str, list[float]] = {}
-        self._open: tuple[str, int, float] | None = None
+        self._open: tuple[str, int, float, float] | None = None
 
     def start(self, name: str, simulations: int) -> None:
         """End the open stage (at ``simulations`` runs so far) and open ``name``."""
         self._close(simulations)
-        self._open = (name, simulations, time.perf_counter())
+        self._open = (name, simulations, time.perf_counter(), self._cpu())
 
     def _close(self, simulations: int) -> None:
         if self._open is None:
             return
-        name, at, began = self._open
+        name, at, began, cpu_began = self._open
         if name not in self._figures:
             self._order.append(name)
-            self._figures[name] = [0, 0.0]
+            self._figures[name] = [0, 0.0, 0.0]
         self._figures[name][0] += simulations - at
         self._figures[name][1] += time.perf_counter() - began
+        self._figures[name][2] += self._cpu() - cpu_began
         self._open = None
 
     def finish(self, simulations: int) -> tuple[Stage, ...]:
         """End the open stage; every stage's figures, in the order they first ran."""
         self._close(simulations)
-        return tuple(Stage(name, int(self._figures[name][0]), self._figures[name][1])
-                     for name in self._order)
+        return tuple(Stage(name, int(f[0]), f[1], f[2])
+                     for name, f in ((name, self._figures[name]) for name in self._order))
 
 
 @dataclass(frozen=True)

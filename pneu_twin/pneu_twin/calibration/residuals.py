@@ -138,15 +138,8 @@ class Evaluator:
             so the fit goes exactly as if they were simulated then.
         """
         keys = [np.asarray(u, dtype=np.float64).tobytes() for u in us]
-        todo: dict[bytes, np.ndarray] = {}
-        for key, u in zip(keys, us):
-            if key not in self._cache and key not in self._ahead and key not in todo:
-                todo[key] = np.asarray(u, dtype=np.float64)
-        later: dict[bytes, np.ndarray] = {}
-        for u in ahead:
-            key = np.asarray(u, dtype=np.float64).tobytes()
-            if key not in self._cache and key not in self._ahead and key not in todo:
-                later[key] = np.asarray(u, dtype=np.float64)
+        todo = self._unknown(us, {})
+        later = self._unknown(ahead, todo)
         points = [*todo.values(), *later.values()]
         if points:
             residuals = self._simulate(points)
@@ -158,6 +151,19 @@ class Evaluator:
             if key in self._ahead:
                 self.seed(u, self._ahead.pop(key))
         return [self._cache[key] for key in keys]
+
+    def _unknown(self, us: Sequence[Sequence[float]],
+                 taken: dict[bytes, np.ndarray]) -> dict[bytes, np.ndarray]:
+        """{key: point} of the points of ``us`` neither simulated nor in ``taken``, each
+        once, in order."""
+        out: dict[bytes, np.ndarray] = {}
+        for u in us:
+            point = np.asarray(u, dtype=np.float64)
+            key = point.tobytes()
+            if key not in self._cache and key not in self._ahead and key not in taken \
+                    and key not in out:
+                out[key] = point
+        return out
 
     def _simulate(self, points_u: list[np.ndarray]) -> list[np.ndarray]:
         """Residual vectors of new points (unit coordinates), one batch."""

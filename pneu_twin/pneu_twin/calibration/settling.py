@@ -15,12 +15,15 @@ number, or None, for every run (tested against ``settling_time_s`` on runs that
 settle, settle late, overshoot and never settle).  0.4 ms instead of 3.2 ms.
 
 ``PNEU_SETTLING_PATH=analysis`` in the environment keeps the full analysis for every
-run (the same numbers, the time a fit took before): the baseline of
-``benchmarks/bench_calibration.py``.
+run (the same numbers, the time a fit took before).  It is read once, when this module
+is imported (processes forked later inherit it); :func:`analysis_path` switches it
+within this process, as ``benchmarks/bench_calibration.py`` does for its baseline.
 """
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 from ..analysis.integrity import find_gaps
 from ..analysis.step import DEFAULT_HOLD_FRACTION, step_figures
@@ -28,6 +31,26 @@ from ..model.closed_loop import SimulationResult, settling_time_s
 from ..run import MIN_STEP_M
 
 BASELINE_ENV = 'PNEU_SETTLING_PATH'
+# Read once: a fit takes thousands of settling times, each would read the environment.
+_analysis_path = [os.environ.get(BASELINE_ENV) == 'analysis']
+
+
+def analysis_path_on() -> bool:
+    """True while every settling time goes through the full run analysis."""
+    return _analysis_path[0]
+
+
+@contextmanager
+def analysis_path(enabled: bool = True) -> Iterator[None]:
+    """Within the block, take every settling time through the full run analysis
+    (``enabled``) or the short path where it applies (not ``enabled``), in this
+    process and in the processes it forks meanwhile; the setting before is restored."""
+    before = _analysis_path[0]
+    _analysis_path[0] = enabled
+    try:
+        yield
+    finally:
+        _analysis_path[0] = before
 
 
 def total_settling_time_s(result: SimulationResult, band: float) -> float | None:
@@ -40,7 +63,7 @@ def total_settling_time_s(result: SimulationResult, band: float) -> float | None
     """
     scenario, t = result.scenario, result.t_s
     x = result.total_m
-    if os.environ.get(BASELINE_ENV) == 'analysis' \
+    if _analysis_path[0] \
             or not (0.0 < band < 1.0) or scenario.t_step_s != 0.0 or len(t) < 3 or t[0] != 0.0 \
             or not abs(scenario.setpoint_m - float(x[0])) > 2.0 * MIN_STEP_M \
             or find_gaps(t)[1]:

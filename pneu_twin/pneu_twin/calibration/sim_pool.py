@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import time
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
@@ -28,6 +29,8 @@ from ..model.closed_loop import SimulationResult, StepScenario, simulate, simula
 from ..model.params import PlantParams
 
 _active: list[tuple[ProcessPoolExecutor, int]] = []
+# CPU seconds the pool's workers spent on the jobs that came back (a benchmark's figure)
+_worker_cpu_s = [0.0]
 
 
 def available_cpus() -> int:
@@ -63,6 +66,29 @@ def simulation_pool(jobs: int, warm_up: PlantParams | None = None) -> Iterator[i
         pool.shutdown(wait=True, cancel_futures=True)
 
 
+def cpu_time_s() -> float:
+    """CPU seconds [s] of this process plus those its pools' workers spent on the jobs
+    returned so far (the workers' own clocks, measured around each job)."""
+    return time.process_time() + _worker_cpu_s[0]
+
+
+def _timed(function: Any, *args: Any) -> tuple[Any, float]:
+    """``function(*args)`` in a worker, with the worker's CPU seconds it took [s]."""
+    began = time.process_time()
+    out = function(*args)
+    return out, time.process_time() - began
+
+
+def _gather(futures: Sequence[Any]) -> list[Any]:
+    """The timed jobs' answers, concatenated in job order; their CPU time counted."""
+    out: list[Any] = []
+    for future in futures:
+        answer, cpu_s = future.result()
+        _worker_cpu_s[0] += cpu_s
+        out.extend(answer)
+    return out
+
+
 def pool_is_open() -> bool:
     """True inside a :func:`simulation_pool` of more than one process."""
     return bool(_active)
@@ -95,11 +121,8 @@ def simulate_sets(param_sets: Sequence[PlantParams],
         return simulate_batch(list(param_sets), scenario)
     pool, jobs = _active[-1]
     parts = _chunks(len(param_sets), min(CHUNKS_PER_JOB * jobs, len(param_sets)))
-    futures = [pool.submit(simulate_batch, list(param_sets[a:b]), scenario) for a, b in parts]
-    out: list[SimulationResult] = []
-    for future in futures:
-        out.extend(future.result())
-    return out
+    return _gather([pool.submit(_timed, simulate_batch, list(param_sets[a:b]), scenario)
+                    for a, b in parts])
 
 
 def _observed_residuals(param_sets: list[PlantParams], scenario: StepScenario,
@@ -122,9 +145,5 @@ def residuals_of_sets(param_sets: Sequence[PlantParams], scenario: StepScenario,
         return _observed_residuals(list(param_sets), scenario, list(observations))
     pool, jobs = _active[-1]
     parts = _chunks(len(param_sets), min(CHUNKS_PER_JOB * jobs, len(param_sets)))
-    futures = [pool.submit(_observed_residuals, list(param_sets[a:b]), scenario,
-                           list(observations[a:b])) for a, b in parts]
-    out: list[np.ndarray] = []
-    for future in futures:
-        out.extend(future.result())
-    return out
+    return _gather([pool.submit(_timed, _observed_residuals, list(param_sets[a:b]), scenario,
+                                list(observations[a:b])) for a, b in parts])
