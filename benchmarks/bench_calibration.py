@@ -134,6 +134,7 @@ def compare(old, new, levels) -> tuple[bool, str]:
         lines.append(f'twin\'s Taguchi conclusions: rank {a["sn_rank"]} -> {b["sn_rank"]}, '
                      f'optimum {a["optimal_levels"]} -> {b["optimal_levels"]}: '
                      f'{"the same" if agree else "DIFFERENT"}')
+    same &= _profiles_line(old, new, lines)
     residuals_same = [i.residuals for i in old.items] == [i.residuals for i in new.items]
     old_d, new_d = old.to_dict(), new.to_dict()
     bitwise = [k for k in old_d if k not in ('wall_time_s', 'starts', 'simulations')
@@ -141,6 +142,25 @@ def compare(old, new, levels) -> tuple[bool, str]:
     lines.append(f'per-trial residuals {"identical" if residuals_same else "differ"}; '
                  f'identical fields: {", ".join(bitwise)}')
     return same, '\n  '.join(lines)
+
+
+def _profiles_line(old, new, lines: list[str]) -> bool:
+    """Stopping profiles take some of the full grid's points (and the Jacobian's): the
+    ones both took must be the same numbers, the intervals and flags the same."""
+    common = differ = 0
+    for p, q in zip(old.profiles, new.profiles):
+        full = dict(zip(p.values, p.rms))
+        for value, rms in zip(q.values, q.rms):
+            if value in full:
+                common += 1
+                differ += full[value] != rms
+    flags = [(p.profile_interval, p.determined, p.reason) for p in old.parameters] == \
+        [(q.profile_interval, q.determined, q.reason) for q in new.parameters]
+    lines.append(f'profiles: {sum(len(q.values) for q in new.profiles)} points taken '
+                 f'(baseline {sum(len(p.values) for p in old.profiles)}), {common} of them at '
+                 f'the baseline\'s values, {differ} of those differ; intervals and '
+                 f'determined flags {"identical" if flags else "DIFFERENT"}')
+    return flags and differ == 0
 
 
 def report(name: str, baseline, result, ratio: float, cpu_ratio: float, levels) -> bool:
@@ -178,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     levels = [item.levels for item in reference.items]
     budget = dict(starts=args.starts, refine=args.refine, max_nfev=args.max_nfev)
     fast_options = FitOptions(**budget, jacobian_reuse=0.5, refine_within=1.5,
-                              min_trial_step=DEFAULT_MIN_TRIAL_STEP)
+                              min_trial_step=DEFAULT_MIN_TRIAL_STEP, profile_stop=True)
 
     def run_baseline():
         with analysis_path():   # the old residual path, for the baseline only

@@ -54,9 +54,11 @@ from scipy.stats import qmc
 from ..model.params import PlantParams
 from .engine_jobs import EngineEvaluator
 from .fit_result import CalibrationResult, StageClock, StartResult
-from .fit_summary import profiles_around, summarise
+from .fit_summary import summarise
 from .free import FreeParameter
+from .profiles import profiles_around
 from .reference_data import Reference
+from .residuals import simulate_points_later
 from .sim_pool import cpu_time_s, simulation_pool
 
 # Finite-difference step in unit coordinates, per reference kind: a settling time is
@@ -87,6 +89,8 @@ class FitOptions:
     :param min_trial_step: a local fit ends at its last accepted point when it proposes
         a trial moving every coordinate by less than this fraction of ``diff_step``,
         in [0, 1) (0: never, ``least_squares``' own tolerances end it).
+    :param profile_stop: each side of a profile ends at its first point more than one
+        s^2 above the best (:mod:`.profiles`; False: every grid point).
     """
 
     starts: int = 8
@@ -99,6 +103,7 @@ class FitOptions:
     jacobian_reuse: float = 0.0
     refine_within: float | None = None
     min_trial_step: float = 0.0
+    profile_stop: bool = False
 
     def __post_init__(self) -> None:
         if self.starts < 1 or self.refine < 0 or self.max_nfev < 1:
@@ -189,16 +194,24 @@ def _calibrate(reference: Reference, base: PlantParams, free: Sequence[FreeParam
 
     # 3. the best point ever evaluated; profiles around it.  A profile point can beat
     # it (the search is not exhaustive): then polish from there and profile again.
+    # The answer's runs for the per-item figures start first, on the pool beside the
+    # profiles' batches (if a profile point moves the answer, they are spent).
+    best_runs = None
     for round_ in range(3):
         best_u = np.array(evaluate.best_u)
         best_cost = evaluate.best_cost
         stages.start('profiles', evaluate.simulations)
-        profiles_u = profiles_around(evaluate, best_u, options.profile_points, step)
+        if best_runs is not None:
+            best_runs()
+            evaluate.simulations += len(reference.items)
+        best_runs = simulate_points_later(reference, base, free, [evaluate.values(best_u)])
+        profiles_u = profiles_around(evaluate, best_u, options.profile_points, step,
+                                     options.profile_stop)
         if evaluate.best_cost >= best_cost or round_ == 2:
             break
         if options.refine > 0:
             local_fits([np.array(evaluate.best_u)])
     return summarise(reference, base, free, evaluate, best_u, start_rms, local, profiles_u,
-                     options.undetermined_fraction, step, began, stages)
+                     options.undetermined_fraction, step, began, stages, best_runs)
 
 

@@ -1,25 +1,28 @@
-"""The end of a fit: the profiles around the answer, its uncertainty and the result.
+"""The end of a fit: its uncertainty, the profiles' intervals and the result.
 
-Split from :mod:`.fit` (the search); the method is described there.  The profile
-batch also simulates, ahead of need, the points of the Jacobian the standard errors
-are taken from (:meth:`.residuals.Evaluator.many`'s ``ahead``), so the last stage of a
-fit is one batch that keeps every process of a simulation pool busy to its end,
-instead of a large batch and a small one after it.
+Split from :mod:`.fit` (the search); the method is described there, the profiles in
+:mod:`.profiles`.  The profiles' batches have already simulated the points of the
+Jacobian the standard errors are taken from, and the answer's runs for the per-item
+figures were started on the simulation pool before them (:func:`.fit.calibrate`), so
+the end of a fit adds no batch of its own when the answer stands.
 """
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
 
+from ..model.closed_loop import SimulationResult
 from ..model.params import PlantParams
 from .fit_result import (CalibrationResult, ItemResidual, ParameterEstimate, Profile,
                          StageClock, StartResult)
 from .free import FreeParameter, apply_values
 from .reference_data import Reference
-from .residuals import Evaluator, jacobian_points, residuals_of, simulate_points
+from .profiles import profile_interval, profile_threshold
+from .residuals import Evaluator, residuals_of
 
 # J^T J with a larger condition number (unit coordinates) is treated as singular.
 SINGULAR_CONDITION = 1e10
@@ -43,47 +46,18 @@ def covariance(jac_x: np.ndarray, s2: float | None) -> tuple[np.ndarray | None, 
     return np.linalg.inv(jtj) * s2, condition
 
 
-def profile_interval(grid_u: np.ndarray, ssr: np.ndarray, threshold: float) -> tuple[float, float]:
-    inside = grid_u[ssr <= threshold]
-    return (float(inside.min()), float(inside.max())) if len(inside) else (math.nan, math.nan)
-
-
-def profiles_around(evaluate: Evaluator, best_u: np.ndarray, points: int,
-                    step: float) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(grid in unit coordinates, SSR) per parameter, all simulated in one batch.
-
-    The batch also simulates the points of the Jacobian at ``best_u`` with a step of
-    ``step`` unit coordinates (ahead of :func:`summarise`, which needs them if
-    ``best_u`` stays the answer; if a profile point beats it, they are spent).
-    """
-    if points <= 0:
-        return []
-    grids, batch = [], []
-    for j in range(len(best_u)):
-        grid = np.unique(np.append(np.linspace(0.0, 1.0, points), best_u[j]))
-        grids.append(grid)
-        for value in grid:
-            u = best_u.copy()
-            u[j] = value
-            batch.append(u)
-    residuals = evaluate.many(batch, ahead=jacobian_points(best_u, step)[0])
-    out, k = [], 0
-    for grid in grids:
-        ssr = np.array([float(r @ r) for r in residuals[k:k + len(grid)]])
-        out.append((grid, ssr))
-        k += len(grid)
-    return out
-
-
 def summarise(reference: Reference, base: PlantParams, free: tuple[FreeParameter, ...],
               evaluate: Evaluator, best_u: np.ndarray, start_rms: float,
               local: list[StartResult], profiles_u: list[tuple[np.ndarray, np.ndarray]],
               undetermined_fraction: float, step: float, began: float,
-              stages: StageClock) -> CalibrationResult:
+              stages: StageClock,
+              best_runs: Callable[[], list[list[SimulationResult]]]) -> CalibrationResult:
     """The result at ``best_u``: standard errors from the Jacobian there, profile
-    intervals, per-item residuals (the best point's runs simulated once more for their
-    figures), the stages' figures.
+    intervals, per-item residuals and figures (from the best point's runs, simulated
+    once more), the stages' figures.
 
+    :param best_runs: waits for the runs of every item at ``best_u``
+        (:func:`.residuals.simulate_points_later` of that one point).
     :param undetermined_fraction: see :class:`.fit.FitOptions`.
     :param step: finite-difference step of the Jacobian, unit coordinates.
     :param began: ``time.perf_counter()`` at the start of the fit [s].
@@ -109,7 +83,7 @@ def summarise(reference: Reference, base: PlantParams, free: tuple[FreeParameter
 
     values = evaluate.values(best_u)
     # the threshold of the profile interval: SSR within one residual variance of the best
-    threshold = ssr + (s2 if s2 is not None else ssr / max(m, 1))
+    threshold = profile_threshold(r_best, n)
     estimates, profiles = [], []
     for j, p in enumerate(free):
         interval = None
@@ -138,7 +112,7 @@ def summarise(reference: Reference, base: PlantParams, free: tuple[FreeParameter
             determined=not reasons, reason='; '.join(reasons)))
 
     fitted = replace(apply_values(base, free, values), name='calibrated')
-    best_results = simulate_points(reference, base, free, [values])[0]
+    best_results = best_runs()[0]
     items = []
     for item, result, r in zip(reference.items, best_results,
                                residuals_of(reference, best_results)):

@@ -9,7 +9,7 @@ so one call); each item's observation then turns its result into residuals.
 """
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -19,7 +19,7 @@ from ..model.params import PlantParams
 from ..study.sizes import sized_params
 from .free import FreeParameter, apply_values
 from .reference_data import Reference, ReferenceItem
-from .sim_pool import pool_is_open, residuals_of_sets, simulate_sets
+from .sim_pool import pool_is_open, residuals_of_sets, submit_sets
 
 
 def item_params(base: PlantParams, item: ReferenceItem) -> PlantParams:
@@ -63,15 +63,34 @@ def simulate_points(reference: Reference, base: PlantParams, free: Sequence[Free
 
     :returns: ``results[point][item]``.
     """
+    return simulate_points_later(reference, base, free, points)()
+
+
+def _submit(sets: list[PlantParams],
+            scenario: StepScenario) -> Callable[[], list[SimulationResult]]:
+    if pool_is_open():
+        return submit_sets(sets, scenario)
+    return lambda: simulate_batch(sets, scenario)
+
+
+def simulate_points_later(reference: Reference, base: PlantParams,
+                          free: Sequence[FreeParameter], points: Sequence[Sequence[float]]
+                          ) -> Callable[[], list[list[SimulationResult]]]:
+    """:func:`simulate_points`, started now on an open simulation pool (its runs share
+    the pool with the batches that follow); the returned function waits for
+    ``results[point][item]``.  Without a pool the runs are made when it is called."""
     n_items = len(reference.items)
-    sets = _sets_by_scenario(reference, base, free, points)
-    results: list[list[SimulationResult | None]] = [[None] * n_items for _ in points]
     # inside a simulation pool the batch is split over its processes (same results)
-    run = simulate_sets if pool_is_open() else simulate_batch
-    for scenario, group in sets.items():
-        for (p, i, _), result in zip(group, run([s for _, _, s in group], scenario)):
-            results[p][i] = result
-    return results  # type: ignore[return-value]
+    pending = [(group, _submit([s for _, _, s in group], scenario))
+               for scenario, group in _sets_by_scenario(reference, base, free, points).items()]
+
+    def results() -> list[list[SimulationResult]]:
+        out: list[list[SimulationResult | None]] = [[None] * n_items for _ in points]
+        for group, wait in pending:
+            for (p, i, _), result in zip(group, wait()):
+                out[p][i] = result
+        return out  # type: ignore[return-value]
+    return results
 
 
 def point_residuals(reference: Reference, base: PlantParams, free: Sequence[FreeParameter],

@@ -18,7 +18,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from typing import Any
@@ -117,12 +117,21 @@ def simulate_sets(param_sets: Sequence[PlantParams],
 
     :raises ValueError: as ``simulate_batch`` (a setpoint a set cannot reach).
     """
-    if not _active or len(param_sets) < 2:
-        return simulate_batch(list(param_sets), scenario)
+    return submit_sets(param_sets, scenario)()
+
+
+def submit_sets(param_sets: Sequence[PlantParams],
+                scenario: StepScenario) -> Callable[[], list[SimulationResult]]:
+    """:func:`simulate_sets`, started now on the open pool (queued behind the jobs
+    already there, ahead of later ones); the returned function waits for the results.
+    Without a pool the batch runs when that function is called."""
+    sets = list(param_sets)
+    if not _active or len(sets) < 2:
+        return lambda: simulate_batch(sets, scenario)
     pool, jobs = _active[-1]
-    parts = _chunks(len(param_sets), min(CHUNKS_PER_JOB * jobs, len(param_sets)))
-    return _gather([pool.submit(_timed, simulate_batch, list(param_sets[a:b]), scenario)
-                    for a, b in parts])
+    parts = _chunks(len(sets), min(CHUNKS_PER_JOB * jobs, len(sets)))
+    futures = [pool.submit(_timed, simulate_batch, sets[a:b], scenario) for a, b in parts]
+    return lambda: _gather(futures)
 
 
 def _observed_residuals(param_sets: list[PlantParams], scenario: StepScenario,

@@ -59,6 +59,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              f'step, in [0, 1) (default {DEFAULT_MIN_TRIAL_STEP:g}; 0 = never)')
     parser.add_argument('--profile-points', type=int, default=9,
                         help='grid points of each 1-D profile (default 9, 0 = none)')
+    parser.add_argument('--full-profiles', action='store_true',
+                        help='simulate every grid point of every profile (default: each side '
+                             'of a profile walks out from the fit and ends at its first point '
+                             'more than one residual variance above the best)')
     parser.add_argument('--setpoint', type=float, default=0.1,
                         help='table: the step of every row [m] (default 0.1)')
     parser.add_argument('--duration', type=float, default=5.0,
@@ -141,7 +145,8 @@ def run(args: argparse.Namespace) -> int:
                              profile_points=args.profile_points, seed=args.seed,
                              jacobian_reuse=args.jacobian_reuse,
                              refine_within=args.refine_within,
-                             min_trial_step=args.min_trial_step)
+                             min_trial_step=args.min_trial_step,
+                             profile_stop=not args.full_profiles)
     except (CalibrationError, ParameterError) as error:
         raise UsageError(str(error)) from None
     except ValueError as error:   # a setpoint the sizes cannot reach, from the batch
