@@ -15,15 +15,22 @@ this run, one after the other, on the same model:
   run analysis (``PNEU_SETTLING_PATH=analysis``, :mod:`pneu_twin.calibration.settling`);
 - ``fast``: ``pneu calibrate``'s defaults: ``jacobian_reuse`` 0.5, ``refine_within``
   1.5, the batches split over ``--jobs`` forked processes, the settling time of X
-  alone, the standard errors' Jacobian simulated in the profiles' batch; the
-  baseline's answer to the bit;
+  alone, the standard errors' Jacobian simulated in the profiles' batch, stopping
+  profiles (each side ends at its first point above the threshold,
+  :mod:`pneu_twin.calibration.profiles`), the answer's runs for the per-item figures
+  started beside the profiles; the baseline's answer to the bit (parameters,
+  standard errors, intervals, flags, residuals), its profiles' points a subset of
+  the baseline's (the same numbers at the same values) plus the Jacobian's;
 - ``stop`` (with ``--min-trial-step F`` > 0): ``fast`` whose local fits also end at a
   trial step under F of the finite-difference step (``pneu calibrate
   --min-trial-step F``, off by default): fewer runs, not the baseline's bits, an
   answer to hold against the tolerance below.
 
 Printed: each fit's wall time, CPU time, simulations and load average, the
-simulations and wall time of each stage (starts, local fits, profiles, summary), the
+simulations, wall time and CPU time of each stage (starts, local fits, profiles,
+summary; CPU of this process and of the pool's workers in their jobs, so CPU over
+wall is the cores the stage kept busy; the summary's runs, made beside the profiles,
+are charged to the summary's CPU when they are collected), the
 ratio beside the aim (>= 3x; with ``--pairs N`` each pair's and their median, the
 pairs in alternating order), and how close the answers are, against a tolerance taken from Table IV
 itself: its settling times are printed to 0.1 s, so their rounding alone is an error
@@ -53,6 +60,7 @@ from pneu_twin.calibration.settling import analysis_path
 from pneu_twin.calibration.sim_pool import available_cpus
 from pneu_twin.commands.calibrate import DEFAULT_MIN_TRIAL_STEP
 from pneu_twin.engine.executors import InProcessExecutor, dask_executor
+from pneu_twin.model.closed_loop import StepScenario, simulate
 from pneu_twin.model.params import load_params
 from pneu_twin.study.table_csv import paper_table_iv_path
 from pneu_twin.study.taguchi import analyse_taguchi
@@ -209,6 +217,8 @@ def main(argv: list[str] | None = None) -> int:
         return timed_fit('fast', reference, base, free, fast_options, InProcessExecutor(),
                          args.jobs)
 
+    # The compiled loop loaded before either fit, so the first fit does not pay for it.
+    simulate(base, StepScenario(setpoint_m=0.0, duration_s=1e-3))
     baseline, wall_old, cpu_old = run_baseline()
     result, wall, cpu = run_fast()
     ratio = wall_old / wall

@@ -38,7 +38,9 @@ table residual the 1-D profiles (RMS against each parameter across its bounds, t
 others held at the fit) are the more honest picture, and a parameter is flagged
 undetermined when its profile stays within one ``s^2`` of the best SSR over at least
 half its bounds, when it does not change the residuals at all, or when ``J^T J`` is
-singular in it.
+singular in it.  With ``profile_stop`` (on in ``pneu calibrate``) each side of a
+profile ends at its first grid point above that threshold (:mod:`.profiles`): on
+Table IV 7 points instead of 27, the same intervals and flags.
 """
 from __future__ import annotations
 
