@@ -15,15 +15,22 @@ this run, one after the other, on the same model:
   run analysis (``PNEU_SETTLING_PATH=analysis``, :mod:`pneu_twin.calibration.settling`);
 - ``fast``: ``pneu calibrate``'s defaults: ``jacobian_reuse`` 0.5, ``refine_within``
   1.5, the batches split over ``--jobs`` forked processes, the settling time of X
-  alone, the standard errors' Jacobian simulated in the profiles' batch; the
-  baseline's answer to the bit;
+  alone, the standard errors' Jacobian simulated in the profiles' batch, stopping
+  profiles (each side ends at its first point above the threshold,
+  :mod:`pneu_twin.calibration.profiles`), the answer's runs for the per-item figures
+  started beside the profiles; the baseline's answer to the bit (parameters,
+  standard errors, intervals, flags, residuals), its profiles' points a subset of
+  the baseline's (the same numbers at the same values) plus the Jacobian's;
 - ``stop`` (with ``--min-trial-step F`` > 0): ``fast`` whose local fits also end at a
   trial step under F of the finite-difference step (``pneu calibrate
   --min-trial-step F``, off by default): fewer runs, not the baseline's bits, an
   answer to hold against the tolerance below.
 
 Printed: each fit's wall time, CPU time, simulations and load average, the
-simulations and wall time of each stage (starts, local fits, profiles, summary), the
+simulations, wall time and CPU time of each stage (starts, local fits, profiles,
+summary; CPU of this process and of the pool's workers in their jobs, so CPU over
+wall is the cores the stage kept busy; the summary's runs, made beside the profiles,
+are charged to the summary's CPU when they are collected), the
 ratio beside the aim (>= 3x; with ``--pairs N`` each pair's and their median, the
 pairs in alternating order), and how close the answers are, against a tolerance taken from Table IV
 itself: its settling times are printed to 0.1 s, so their rounding alone is an error
@@ -49,10 +56,11 @@ from pathlib import Path
 
 from pneu_twin.calibration import (FitOptions, calibrate, resolve_free,
                                    table_reference_from_csv)
-from pneu_twin.calibration.settling import BASELINE_ENV
+from pneu_twin.calibration.settling import analysis_path
 from pneu_twin.calibration.sim_pool import available_cpus
 from pneu_twin.commands.calibrate import DEFAULT_MIN_TRIAL_STEP
 from pneu_twin.engine.executors import InProcessExecutor, dask_executor
+from pneu_twin.model.closed_loop import StepScenario, simulate
 from pneu_twin.model.params import load_params
 from pneu_twin.study.table_csv import paper_table_iv_path
 from pneu_twin.study.taguchi import analyse_taguchi
@@ -89,7 +97,9 @@ def timed_fit(name, reference, base, free, options, executor, jobs):
           f'(this process and its pool; {jobs} job(s)); load average {load:.1f} '
           f'before, {os.getloadavg()[0]:.1f} after; RMS {result.rms:.6f} s', flush=True)
     for stage in result.stages:
-        print(f'  {stage.name:9s} {stage.simulations:4d} simulations {stage.wall_time_s:6.1f} s wall')
+        busy = stage.cpu_time_s / stage.wall_time_s if stage.wall_time_s > 0 else 0.0
+        print(f'  {stage.name:9s} {stage.simulations:4d} simulations {stage.wall_time_s:6.2f} s '
+              f'wall {stage.cpu_time_s:6.2f} s CPU ({busy:.2f} cores busy)')
     return result, wall, cpu
 
 
@@ -132,6 +142,7 @@ def compare(old, new, levels) -> tuple[bool, str]:
         lines.append(f'twin\'s Taguchi conclusions: rank {a["sn_rank"]} -> {b["sn_rank"]}, '
                      f'optimum {a["optimal_levels"]} -> {b["optimal_levels"]}: '
                      f'{"the same" if agree else "DIFFERENT"}')
+    same &= _profiles_line(old, new, lines)
     residuals_same = [i.residuals for i in old.items] == [i.residuals for i in new.items]
     old_d, new_d = old.to_dict(), new.to_dict()
     bitwise = [k for k in old_d if k not in ('wall_time_s', 'starts', 'simulations')
@@ -139,6 +150,25 @@ def compare(old, new, levels) -> tuple[bool, str]:
     lines.append(f'per-trial residuals {"identical" if residuals_same else "differ"}; '
                  f'identical fields: {", ".join(bitwise)}')
     return same, '\n  '.join(lines)
+
+
+def _profiles_line(old, new, lines: list[str]) -> bool:
+    """Stopping profiles take some of the full grid's points (and the Jacobian's): the
+    ones both took must be the same numbers, the intervals and flags the same."""
+    common = differ = 0
+    for p, q in zip(old.profiles, new.profiles):
+        full = dict(zip(p.values, p.rms))
+        for value, rms in zip(q.values, q.rms):
+            if value in full:
+                common += 1
+                differ += full[value] != rms
+    flags = [(p.profile_interval, p.determined, p.reason) for p in old.parameters] == \
+        [(q.profile_interval, q.determined, q.reason) for q in new.parameters]
+    lines.append(f'profiles: {sum(len(q.values) for q in new.profiles)} points taken '
+                 f'(baseline {sum(len(p.values) for p in old.profiles)}), {common} of them at '
+                 f'the baseline\'s values, {differ} of those differ; intervals and '
+                 f'determined flags {"identical" if flags else "DIFFERENT"}')
+    return flags and differ == 0
 
 
 def report(name: str, baseline, result, ratio: float, cpu_ratio: float, levels) -> bool:
@@ -176,20 +206,19 @@ def main(argv: list[str] | None = None) -> int:
     levels = [item.levels for item in reference.items]
     budget = dict(starts=args.starts, refine=args.refine, max_nfev=args.max_nfev)
     fast_options = FitOptions(**budget, jacobian_reuse=0.5, refine_within=1.5,
-                              min_trial_step=DEFAULT_MIN_TRIAL_STEP)
+                              min_trial_step=DEFAULT_MIN_TRIAL_STEP, profile_stop=True)
 
     def run_baseline():
-        os.environ[BASELINE_ENV] = 'analysis'   # the old residual path, for the baseline only
-        try:
+        with analysis_path():   # the old residual path, for the baseline only
             return timed_fit('baseline', reference, base, free, FitOptions(**budget),
                              InProcessExecutor(), 1)
-        finally:
-            os.environ.pop(BASELINE_ENV, None)
 
     def run_fast():
         return timed_fit('fast', reference, base, free, fast_options, InProcessExecutor(),
                          args.jobs)
 
+    # The compiled loop loaded before either fit, so the first fit does not pay for it.
+    simulate(base, StepScenario(setpoint_m=0.0, duration_s=1e-3))
     baseline, wall_old, cpu_old = run_baseline()
     result, wall, cpu = run_fast()
     ratio = wall_old / wall
