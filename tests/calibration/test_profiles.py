@@ -10,7 +10,9 @@ import pytest
 
 from pneu_twin.calibration import (FitOptions, apply_values, calibrate, resolve_free,
                                    table_reference)
-from pneu_twin.calibration.profiles import profile_threshold, profiles_around
+from pneu_twin.calibration.fit_result import ParameterEstimate
+from pneu_twin.calibration.profiles import (profile_bracket, profile_interval, profile_threshold,
+                                            profiles_around)
 from pneu_twin.calibration.residuals import Evaluator, jacobian_points, simulate_points
 from pneu_twin.calibration.sim_pool import simulation_pool
 from pneu_twin.model.closed_loop import StepScenario, settling_time_s, simulate_batch
@@ -21,6 +23,31 @@ SHORT = StepScenario(setpoint_m=0.1, duration_s=1.5)
 LEVELS = [(1, 1, 1, 1), (2, 2, 3, 1), (3, 3, 2, 1), (3, 2, 1, 3), (2, 3, 1, 2)]
 FREE = ['friction.coulomb_n', 'control.gain_v_per_m']
 STEP = 0.05
+
+
+GRID = np.linspace(0.0, 1.0, 5)
+
+
+@pytest.mark.parametrize('ssr, threshold, interval, bracket', [
+    ([5, 2, 1, 3, 6], 2.5, (0.25, 0.5), (0.0, 0.75)),      # the ends lie in [0, .25], [.5, .75]
+    ([5, 3, 1, 3, 6], 2.0, (0.5, 0.5), (0.25, 0.75)),      # the answer alone: the grid's step
+    ([1, 2, 5, 6, 7], 2.5, (0.0, 0.25), (0.0, 0.5)),       # reaching the bound: the bound
+    ([5, 5, 5, 5, 5], 2.0, (np.nan, np.nan), (np.nan, np.nan))])
+def test_the_interval_and_the_grid_values_next_outside_it(ssr, threshold, interval, bracket):
+    ssr = np.array(ssr, dtype=float)
+    np.testing.assert_equal(profile_interval(GRID, ssr, threshold), interval)
+    np.testing.assert_equal(profile_bracket(GRID, ssr, threshold), bracket)
+
+
+def test_an_interval_of_the_answer_alone_is_said_to_be_narrower_than_its_grid():
+    def estimate(interval, bracket):
+        return ParameterEstimate('friction.coulomb_n', 'N', 40.0, 46.82, 0.0, 300.0, 1.2,
+                                 interval, True, profile_bracket=bracket)
+    alone = estimate((46.82, 46.82), (37.5, 75.0)).describe()
+    assert 'profile narrower than its grid' in alone and '[37.5, 75]' in alone
+    assert 'profile [46.82, 46.82]' not in alone
+    wide = estimate((37.5, 75.0), (0.0, 112.5)).describe()
+    assert 'profile [37.5, 75] (its ends inside [0, 112.5])' in wide
 
 
 @pytest.fixture(scope='module')
@@ -93,9 +120,15 @@ def test_the_fit_with_stopping_profiles_is_the_full_grids_fit_with_fewer_runs(
     full = calibrate(table, smooth_base, free, FitOptions(**budget), jobs=2)
     stop = calibrate(table, smooth_base, free, FitOptions(**budget, profile_stop=True), jobs=2)
     full_d, stop_d = full.to_dict(), stop.to_dict()
+    brackets = [(p.pop('profile_bracket'), q.pop('profile_bracket'))
+                for p, q in zip(full_d['parameters'], stop_d['parameters'])]
     for key in ('rms', 'parameters', 'undetermined', 'items', 'residual_variance',
                 'jtj_condition', 'starts'):
         assert stop_d[key] == full_d[key], key          # to the bit, intervals included
+    # the grid values next outside the interval: the walk's grid also holds the Jacobian's
+    # point on the line, so its bracket is the full grid's or tighter, never wider
+    for (f_lo, f_hi), (s_lo, s_hi) in brackets:
+        assert f_lo <= s_lo and s_hi <= f_hi, (f_lo, f_hi, s_lo, s_hi)
     assert stop.simulations < full.simulations
     for p, q in zip(full.profiles, stop.profiles):
         at = dict(zip(p.values, p.rms))

@@ -32,6 +32,9 @@ class ParameterEstimate:
         1-sigma interval with the others held at the fit) [unit].
     :param determined: False when the data cannot determine it.
     :param reason: why not (empty when determined).
+    :param profile_bracket: (low, high) of the profile grid values next outside
+        ``profile_interval`` (the interval's true ends lie between the two; a bound
+        where the interval reaches it) [unit].
     """
 
     name: str
@@ -44,19 +47,33 @@ class ParameterEstimate:
     profile_interval: tuple[float, float] | None
     determined: bool
     reason: str = ''
+    profile_bracket: tuple[float, float] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {'name': self.name, 'unit': self.unit, 'start': self.start, 'value': self.value,
                 'bounds': [self.low, self.high], 'std_error': _finite(self.std_error),
                 'profile_interval': None if self.profile_interval is None
                 else list(self.profile_interval),
+                'profile_bracket': None if self.profile_bracket is None
+                else list(self.profile_bracket),
                 'determined': self.determined, 'reason': self.reason}
+
+    def profile_text(self) -> str:
+        """The profile interval in words, with the grid values next outside it: an
+        interval of the answer alone says only that the grid is too coarse to show it."""
+        if self.profile_interval is None:
+            return ''
+        (lo, hi), out = self.profile_interval, self.profile_bracket
+        inside = '' if out is None else f' (its ends inside [{out[0]:.4g}, {out[1]:.4g}])'
+        if lo == hi and out is not None:
+            return (f'profile narrower than its grid: within one s^2 of the best only at '
+                    f'{lo:.4g}{inside}')
+        return f'profile [{lo:.4g}, {hi:.4g}]{inside}'
 
     def describe(self) -> str:
         """One line: value, standard error, profile interval and whether it is determined."""
         std = f' +- {self.std_error:.3g}' if self.std_error is not None else ''
-        interval = '' if self.profile_interval is None else \
-            f'  profile [{self.profile_interval[0]:.4g}, {self.profile_interval[1]:.4g}]'
+        interval = self.profile_text() and f'  {self.profile_text()}'
         flag = '' if self.determined else f'  UNDETERMINED: {self.reason}'
         return (f'{self.name} = {self.value:.5g}{std} {self.unit} (start {self.start:.5g})'
                 f'{interval}{flag}')

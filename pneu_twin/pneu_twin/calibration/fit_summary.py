@@ -21,7 +21,7 @@ from .fit_result import (CalibrationResult, ItemResidual, ParameterEstimate, Pro
                          StageClock, StartResult)
 from .free import FreeParameter, apply_values
 from .reference_data import Reference
-from .profiles import profile_interval, profile_threshold
+from .profiles import profile_bracket, profile_interval, profile_threshold
 from .residuals import Evaluator, residuals_of
 
 # J^T J with a larger condition number (unit coordinates) is treated as singular.
@@ -86,7 +86,7 @@ def summarise(reference: Reference, base: PlantParams, free: tuple[FreeParameter
     threshold = profile_threshold(r_best, n)
     estimates, profiles = [], []
     for j, p in enumerate(free):
-        interval = None
+        interval = bracket = None
         reasons = []
         if profiles_u:
             grid, prof_ssr = profiles_u[j]
@@ -95,6 +95,8 @@ def summarise(reference: Reference, base: PlantParams, free: tuple[FreeParameter
             lo_u, hi_u = profile_interval(grid, prof_ssr, threshold)
             if math.isfinite(lo_u):
                 interval = (p.from_unit(lo_u), p.from_unit(hi_u))
+                bracket = tuple(p.from_unit(u) for u in
+                                profile_bracket(grid, prof_ssr, threshold))
                 if hi_u - lo_u >= undetermined_fraction:
                     reasons.append(f'profile within one s^2 of the best over '
                                    f'{100 * (hi_u - lo_u):.0f} % of the bounds')
@@ -109,7 +111,7 @@ def summarise(reference: Reference, base: PlantParams, free: tuple[FreeParameter
         estimates.append(ParameterEstimate(
             p.name, p.unit, p.start, values[j], p.low, p.high,
             float(std[j]) if math.isfinite(std[j]) else None, interval,
-            determined=not reasons, reason='; '.join(reasons)))
+            determined=not reasons, reason='; '.join(reasons), profile_bracket=bracket))
 
     fitted = replace(apply_values(base, free, values), name='calibrated')
     best_results = best_runs()[0]

@@ -19,8 +19,7 @@ def preset_yaml(result: CalibrationResult) -> str:
              '# Fitted (value +- approximate standard error; profile interval):']
     for p in result.parameters:
         std = f' +- {p.std_error:.3g}' if p.std_error is not None else ''
-        interval = '' if p.profile_interval is None else \
-            f'; profile [{p.profile_interval[0]:.4g}, {p.profile_interval[1]:.4g}]'
+        interval = p.profile_text() and f'; {p.profile_text()}'
         flag = '' if p.determined else f'  UNDETERMINED: {p.reason}'
         lines.append(f'#   {p.name} = {p.value:.6g}{std} {p.unit}{interval}{flag}')
     lines.append('# Every other value is the base parameter set\'s, unchanged.')

@@ -53,6 +53,19 @@ def profile_interval(grid_u: np.ndarray, ssr: np.ndarray, threshold: float) -> t
     return (float(inside.min()), float(inside.max())) if len(inside) else (math.nan, math.nan)
 
 
+def profile_bracket(grid_u: np.ndarray, ssr: np.ndarray,
+                    threshold: float) -> tuple[float, float]:
+    """The grid values next outside :func:`profile_interval` [unit coordinates]: the
+    interval's true ends lie between its own and these (a grid's step is coarse: on
+    Table IV the interval is often the answer alone).  Where the interval reaches the
+    end of the grid, that end; (NaN, NaN) when no point is within ``threshold``."""
+    lo, hi = profile_interval(grid_u, ssr, threshold)
+    if not math.isfinite(lo):
+        return math.nan, math.nan
+    below, above = grid_u[grid_u < lo], grid_u[grid_u > hi]
+    return (float(below.max()) if len(below) else lo, float(above.min()) if len(above) else hi)
+
+
 def _on_line(best_u: np.ndarray, j: int, value: float) -> np.ndarray:
     u = best_u.copy()
     u[j] = value
