@@ -24,6 +24,8 @@ from collections.abc import Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import IO, Protocol
 
+from pneu_twin.dds import transport_env
+
 GRACE_S = 5.0
 KILL_WAIT_S = 2.0
 STACK_DUMP_WAIT_S = 1.0   # for a stuck node's faulthandler output to reach its log
@@ -72,6 +74,7 @@ class NodeProcess:
         self._prefix = f'[{self.name}] ' if prefix else ''
         self._cond = threading.Condition()
         child_env = dict(env if env is not None else os.environ, RCUTILS_COLORIZED_OUTPUT='0')
+        child_env.update(transport_env(child_env))   # UDPv4 only: see pneu_twin.dds
         if lifeline_fd is not None:
             child_env.update(lifeline_env(lifeline_fd))
         self.proc = subprocess.Popen(

@@ -1,5 +1,6 @@
 """Real-time mode over real DDS: plant time follows the wall clock; a dead controller's
-valve is centred within the timeout of the last state it answered.
+valve is centred within the timeout of the last state it answered, and the other axis
+goes on being answered.
 
 The plant, both controllers and the splitter run as separate processes; this
 process publishes a setpoint, records the states, and reads when the plant published
@@ -22,6 +23,7 @@ from pneu_twin.launcher import Launcher  # noqa: E402
 from pneu_twin.setpoint_client import LatchedSetpoint  # noqa: E402
 from pneu_twin.model.params import load_params  # noqa: E402
 from pneu_twin.plant_node import DEFAULT_COMMAND_TIMEOUT_S  # noqa: E402
+from tests.helpers.dds_times import ReceptionTimes, shm_mappings  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -149,3 +151,60 @@ def test_realtime_period_and_command_timeout():
         if published is not None:
             published.close()
         recorder.close()
+
+
+def test_a_killed_controller_does_not_stall_the_other_axis(two_busy_loops):
+    """SIGKILL controller B beside two busy loops: A's loop (plant -> A -> plant) goes on.
+
+    Over Fast DDS's shared memory it did not always (``benchmarks/bench_kill_stall.py``,
+    two busy loops: A's states undelivered for 2.8-8.3 s after the kill, valve A centred
+    by its timeout), so the graph runs on UDPv4 only (:mod:`pneu_twin.dds`).  The bound is
+    the plant's own: valve A is centred when A's last command answers a state older than
+    the command timeout, so A's loop must never be held up that long: no timeout of
+    valve A after the kill, and no gap in A's states or commands as long as it, as this
+    reader saw them (DDS reception times, taken in Fast DDS's receive thread: this
+    process's own Python being starved does not count).  Healthy gaps beside two busy
+    loops reach 0.35 s (README, the command timeout).
+    """
+    params = load_params('paper')
+    specs = graph_for_params(params, 'paper', sim_time=False,
+                             plant_parameters={'command_timeout_s': TIMEOUT_S})
+    times = ReceptionTimes('kill_isolation_test')
+    setpoint = None
+    try:
+        with Launcher(out=None) as launcher:
+            launcher.start(specs)
+            setpoint = LatchedSetpoint(0.1, node_name='kill_isolation_setpoint')
+            plant = launcher['plant']
+            assert times.spin_until(lambda: plant.wait_for_line('valve a: commands arriving', 0)
+                                    and plant.wait_for_line('valve b: commands arriving', 0)
+                                    and times.count('state') > 0 and times.count('valve') > 0,
+                                    60.0), plant.output()[-3000:]
+            # the transport is UDP: the plant maps no Fast DDS shared-memory file
+            assert shm_mappings(plant.proc.pid) == 0, 'the plant uses shared memory'
+            times.spin_until(lambda: False, 1.0)
+            kill_ns = time.time_ns()
+            launcher['controller_b'].signal(signal.SIGKILL)
+
+            def b_centred() -> bool:
+                return any('valve b: last command' in l and log_stamp_ns(l) > kill_ns
+                           for l in list(plant.lines))
+            # B's valve is centred (the plant is stepping) and then the plant has had
+            # one more timeout's worth of time in which A's could have been too
+            assert times.spin_until(b_centred, 30.0), plant.output()[-3000:]
+            times.spin_until(lambda: False, 2 * TIMEOUT_S)
+            end_ns = time.time_ns()
+            lines = list(plant.lines)
+            assert plant.returncode is None
+    finally:
+        if setpoint is not None:
+            setpoint.close()
+        times.close()
+    a_timeouts = [l for l in lines if 'valve a: last command' in l and log_stamp_ns(l) > kill_ns]
+    state_gap_s = times.longest_gap_s('state', kill_ns, end_ns)
+    valve_gap_s = times.longest_gap_s('valve', kill_ns, end_ns)
+    report = (f"after B's kill ({(end_ns - kill_ns) * 1e-9:.1f} s watched): longest gap of A's "
+              f'states {state_gap_s:.3f} s, of its commands {valve_gap_s:.3f} s')
+    print(report)
+    assert not a_timeouts, (report, a_timeouts)
+    assert state_gap_s < TIMEOUT_S and valve_gap_s < TIMEOUT_S, (report, '\n'.join(lines[-40:]))

@@ -1,0 +1,61 @@
+"""The twin's DDS transport choice (ROS-free): which variables make a process UDPv4-only.
+
+That a process started with them really has no shared memory is tested where a graph
+runs (``tests/graph/test_realtime.py``: the plant maps no /dev/shm/fastrtps_* file).
+"""
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from pneu_twin.dds import UDP_LOCALHOST_PROFILE, transport_env
+
+FASTDDS = {'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp'}
+
+
+def test_localhost_discovery_becomes_the_udp_localhost_profile():
+    # rmw_fastrtps puts shared memory back for LOCALHOST over any profile: the same
+    # discovery comes from the profile under SYSTEM_DEFAULT instead
+    env = transport_env({**FASTDDS, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
+    assert env == {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SYSTEM_DEFAULT',
+                   'FASTRTPS_DEFAULT_PROFILES_FILE': str(UDP_LOCALHOST_PROFILE)}
+    # applied twice, nothing more changes
+    assert transport_env({**FASTDDS, **env}) == {}
+
+
+@pytest.mark.parametrize('scope', [None, 'SUBNET'])
+def test_subnet_discovery_gets_udp_builtin_transports(scope):
+    env = {**FASTDDS, **({} if scope is None else {'ROS_AUTOMATIC_DISCOVERY_RANGE': scope})}
+    assert transport_env(env) == {'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
+
+
+@pytest.mark.parametrize('env', [
+    {'PNEU_DDS_TRANSPORT': 'shm', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'},
+    {'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'},
+    {'FASTRTPS_DEFAULT_PROFILES_FILE': '/the/users/own.xml',
+     'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'},
+    {'FASTDDS_BUILTIN_TRANSPORTS': 'SHM'},
+    {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'OFF'},
+    {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SYSTEM_DEFAULT'},
+])
+def test_the_users_choices_are_left_alone(env):
+    assert transport_env({**FASTDDS, **env}) == {}
+
+
+def test_a_bad_choice_is_refused_with_its_range():
+    with pytest.raises(ValueError, match=r'PNEU_DDS_TRANSPORT = .udpp. must be one of udp, shm'):
+        transport_env({'PNEU_DDS_TRANSPORT': 'udpp'})
+
+
+def test_the_profile_is_udp_only_on_localhost():
+    ns = {'d': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
+    root = ET.parse(UDP_LOCALHOST_PROFILE).getroot()
+    kinds = [t.text for t in root.iterfind('.//d:transport_descriptor/d:type', ns)]
+    assert kinds == ['UDPv4']
+    participant = root.find('.//d:participant', ns)
+    assert participant.get('is_default_profile') == 'true'
+    assert participant.find('.//d:useBuiltinTransports', ns).text == 'false'
+    peers = [a.text for a in participant.iterfind('.//d:initialPeersList//d:address', ns)]
+    assert peers == ['127.0.0.1']
+    assert participant.find('.//d:metatrafficMulticastLocatorList', ns) is None
