@@ -14,7 +14,7 @@ setup(
     ],
     package_data={package_name: ['presets/*.yaml', 'presets/noise/*.yaml', 'study/data/*.csv',
                                 'study/data/*.yaml',
-                                'view/*.json']},
+                                'view/*.json', 'dds/*.xml']},
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='pneu-twin developers',
