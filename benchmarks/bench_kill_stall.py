@@ -9,12 +9,13 @@ arriving, and reads the plant's log for valve A being centred by its command tim
 max, median, how many stalled > 0.1 s and > 1 s.
 
 ``python benchmarks/bench_kill_stall.py [--trials N] [--victim NAME ...] [--busy]
-[--transport as-is|udp|shm] [--window S]``.  ``--busy`` runs two busy CPU loops beside
-(killed by pid at the end); ``--transport udp`` runs the graph and this reader on
-UDPv4 only (the project's default, :mod:`pneu_twin.dds`), ``shm`` with Fast DDS's
-shared memory too (``PNEU_DDS_TRANSPORT=shm``), ``as-is`` as this environment says
-(default).  The load average is printed beside the figures; each node's
-/dev/shm/fastrtps_* mappings show which transport the plant really had.
+[--transport udp|shm ...] [--window S]``.  ``--busy`` runs two busy CPU loops beside
+(killed by pid at the end); ``--transport udp`` runs the graph on UDPv4 only (the
+project's default, :mod:`pneu_twin.dds`), ``shm`` with Fast DDS's shared memory too
+(``PNEU_DDS_TRANSPORT=shm``); with both, the trials alternate, so both see the same
+machine.  This reader keeps the environment's transport (discovery on localhost:
+shared memory and UDP, so it meets either graph).  The load average is printed beside
+the figures; the plant's /dev/shm/fastrtps_* mappings show which transport it had.
 """
 from __future__ import annotations
 
@@ -34,16 +35,6 @@ DOMAIN_COOLDOWN_S = 25.0
 VICTIMS = ('controller_b', 'controller_a', 'splitter', 'recorder')
 
 
-def use_transport(choice: str) -> None:
-    """This process's environment (so the graph's and this reader's) for ``choice``:
-    ``udp`` or ``shm`` (``PNEU_DDS_TRANSPORT``, see :mod:`pneu_twin.dds`), or ``as-is``
-    (what the environment says).  Called after the domain's variables are set."""
-    from pneu_twin.dds import CHOICE_ENV, transport_env
-    if choice != 'as-is':
-        os.environ[CHOICE_ENV] = choice
-    os.environ.update(transport_env(os.environ))
-
-
 def summary(name: str, values: list[float]) -> str:
     return (f'{name}: max {max(values):.3f} s, median {statistics.median(values):.3f} s, '
             f'> 0.1 s in {sum(v > 0.1 for v in values)}/{len(values)}, '
@@ -55,7 +46,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument('--trials', type=int, default=10)
     parser.add_argument('--victim', nargs='+', default=['controller_b'], choices=VICTIMS)
     parser.add_argument('--busy', action='store_true', help='two busy CPU loops beside')
-    parser.add_argument('--transport', default='as-is', choices=('as-is', 'udp', 'shm'))
+    parser.add_argument('--transport', nargs='+', default=['udp'], choices=('udp', 'shm'))
     parser.add_argument('--window', type=float, default=4.0,
                         help='how long to watch after the kill [s]')
     args = parser.parse_args(argv)
@@ -70,19 +61,18 @@ def main(argv: list[str]) -> int:
     busy = [subprocess.Popen([sys.executable, '-c', BUSY_LOOP.format(s=3600)])
             for _ in range(2 if args.busy else 0)]
     leases: list[tuple[float, object]] = []
-    results = {v: [] for v in args.victim}
+    results = {(v, t): [] for v in args.victim for t in args.transport}
     try:
         with tempfile.TemporaryDirectory() as tmp:
             for trial in range(args.trials):
-                for victim in args.victim:
+                for victim, transport in results:
                     leases = [(t, l) for t, l in leases
                               if time.monotonic() - t < DOMAIN_COOLDOWN_S or l.release()]
                     lease = claim_domain()
                     leases.append((time.monotonic(), lease))
                     os.environ.update(lease.env())
-                    use_transport(args.transport)
-                    result = run_trial(victim, args.window, Path(tmp))
-                    results[victim].append(result)
+                    result = run_trial(victim, args.window, Path(tmp), transport)
+                    results[victim, transport].append(result)
                     print(f'[{trial + 1}/{args.trials}] domain {lease.domain_id}, load '
                           f'{os.getloadavg()[0]:.1f}: {result.line()}', flush=True)
                     for line in result.late_lines[:3]:
@@ -93,13 +83,10 @@ def main(argv: list[str]) -> int:
             proc.wait(10)
         for _, lease in leases:
             lease.release()
-    print(f'== transport {args.transport} (reader: discovery '
-          f'{os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")}, profile '
-          f'{os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE")}),'
-          f' {"two busy loops beside" if args.busy else "no busy loops"}, window {args.window} s,'
+    print(f'== {"two busy loops beside" if args.busy else "no busy loops"}, window {args.window} s,'
           f' load {os.getloadavg()[0]:.1f}')
-    for victim, rows in results.items():
-        print(f'-- SIGKILL {victim}, {len(rows)} trials')
+    for (victim, transport), rows in results.items():
+        print(f'-- SIGKILL {victim}, graph on {transport}, {len(rows)} trials')
         print('  ' + summary("A's states, reception gap after the kill",
                              [r.gap_rx_a_s for r in rows]))
         print('  ' + summary("A's states, publication gap after the kill",

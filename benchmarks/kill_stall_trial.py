@@ -47,6 +47,7 @@ class TrialResult:
     """Figures of one trial [s] (gaps) and the plant's verdicts."""
 
     victim: str
+    transport: str
     gap_rx_a_s: float          # A's states: longest reception gap after the kill
     gap_src_a_s: float         # A's states: longest gap in the plant's publication times
     gap_valve_a_s: float       # A's commands: longest reception gap after the kill
@@ -59,7 +60,7 @@ class TrialResult:
 
     def line(self) -> str:
         timed = 'no' if self.a_timed_out_s is None else f'at +{self.a_timed_out_s:.3f} s'
-        return (f'kill {self.victim}: A states gap rx {self.gap_rx_a_s:.3f} s '
+        return (f'kill {self.victim} ({self.transport}): A states gap rx {self.gap_rx_a_s:.3f} s '
                 f'(src {self.gap_src_a_s:.3f}, before kill {self.base_rx_a_s:.3f}), A commands '
                 f'gap {self.gap_valve_a_s:.3f} s (before {self.base_valve_a_s:.3f}), valve A '
                 f'timed out: {timed}, plant late lines after kill {len(self.late_lines)} '
@@ -130,13 +131,16 @@ class AxisReader:
         rclpy.try_shutdown(context=self.context)
 
 
-def run_trial(victim: str, window_s: float, out_dir: Path, timeout_s: float = 1.0) -> TrialResult:
+def run_trial(victim: str, window_s: float, out_dir: Path, transport: str,
+              timeout_s: float = 1.0) -> TrialResult:
     """Start the real-time graph (plus a recorder when ``victim`` is the recorder), wait
     until both valves are commanded, SIGKILL ``victim`` and read ``window_s`` more.
 
     :param victim: node name: controller_b, controller_a, splitter or recorder.
     :param window_s: how long to watch after the kill [s].
     :param out_dir: where the recorder's bag goes.
+    :param transport: the graph's ``PNEU_DDS_TRANSPORT`` (udp, shm; see
+        :mod:`pneu_twin.dds`); this reader keeps this process's environment's.
     :param timeout_s: the plant's command timeout [s].
     """
     import signal
@@ -152,7 +156,7 @@ def run_trial(victim: str, window_s: float, out_dir: Path, timeout_s: float = 1.
     reader = AxisReader()
     setpoint = None
     try:
-        with Launcher(out=None) as launcher:
+        with Launcher(out=None, env=dict(os.environ, PNEU_DDS_TRANSPORT=transport)) as launcher:
             launcher.start(specs)
             setpoint = LatchedSetpoint(0.1, node_name='kill_stall_setpoint')
             plant = launcher['plant']
@@ -180,7 +184,7 @@ def run_trial(victim: str, window_s: float, out_dir: Path, timeout_s: float = 1.
     timed = [t for t, l in after if 'valve a: last command' in l]
     rx = reader.states.column(2)
     return TrialResult(
-        victim, max_gap_s(rx, kill_ns, end_ns),
+        victim, transport, max_gap_s(rx, kill_ns, end_ns),
         max_gap_s(reader.states.column(1), kill_ns, end_ns),
         max_gap_s(reader.commands.column(2), kill_ns, end_ns),
         max_gap_s(rx, kill_ns - int(SETTLE_S * 1e9), kill_ns),

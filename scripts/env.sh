@@ -7,6 +7,25 @@ case ":$PATH:" in *":$VIRTUAL_ENV/bin:"*) ;; *) export PATH="$VIRTUAL_ENV/bin:$P
 export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
 export CMAKE_PREFIX_PATH="$VIRTUAL_ENV${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+# DDS over UDPv4 only, no Fast DDS shared memory (a SIGKILLed node's shared memory held
+# up the others: README, "DDS transport").  The same rule as pneu_twin/dds/__init__.py
+# (transport_env, which the launcher applies to every node it starts), for this shell's
+# own ROS processes; PNEU_DDS_TRANSPORT=shm or a profile file of your own opts out.
+_pneu_profile="$_pneu_repo/pneu_twin/pneu_twin/dds/udp_localhost.xml"
+case "${FASTRTPS_DEFAULT_PROFILES_FILE:-}:${FASTDDS_DEFAULT_PROFILES_FILE:-}" in
+    ":" | "$_pneu_profile:" | ":$_pneu_profile" | "$_pneu_profile:$_pneu_profile") _pneu_own=1 ;;
+    *) _pneu_own=0 ;;
+esac
+if [ "${PNEU_DDS_TRANSPORT:-udp}" = udp ] && [ "$_pneu_own" = 1 ] &&
+   [ "${RMW_IMPLEMENTATION#rmw_fastrtps}" != "$RMW_IMPLEMENTATION" ]; then
+    case "${ROS_AUTOMATIC_DISCOVERY_RANGE:-SUBNET}" in
+        LOCALHOST|localhost)
+            export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
+            export FASTRTPS_DEFAULT_PROFILES_FILE="$_pneu_profile" ;;
+        SUBNET|subnet)
+            export FASTDDS_BUILTIN_TRANSPORTS="${FASTDDS_BUILTIN_TRANSPORTS:-UDPv4}" ;;
+    esac
+fi
 if [ "${1:-}" != "--no-install" ] && [ -f "$_pneu_repo/install/setup.bash" ]; then
     # colcon's scripts are not written for `set -u`
     _pneu_u="$(set +o | grep nounset)"; set +u
@@ -14,4 +33,4 @@ if [ "${1:-}" != "--no-install" ] && [ -f "$_pneu_repo/install/setup.bash" ]; th
     COLCON_TRACE= source "$_pneu_repo/install/setup.bash"
     eval "$_pneu_u"
 fi
-unset _pneu_repo _pneu_u
+unset _pneu_repo _pneu_u _pneu_profile _pneu_own

@@ -5,11 +5,14 @@ runs (``tests/graph/test_realtime.py``: the plant maps no /dev/shm/fastrtps_* fi
 """
 from __future__ import annotations
 
+import os
+import subprocess
 import xml.etree.ElementTree as ET
 
 import pytest
 
 from pneu_twin.dds import UDP_LOCALHOST_PROFILE, transport_env
+from tests.helpers import REPO
 
 FASTDDS = {'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp'}
 
@@ -59,3 +62,24 @@ def test_the_profile_is_udp_only_on_localhost():
     peers = [a.text for a in participant.iterfind('.//d:initialPeersList//d:address', ns)]
     assert peers == ['127.0.0.1']
     assert participant.find('.//d:metatrafficMulticastLocatorList', ns) is None
+
+
+@pytest.mark.parametrize('given', [
+    {}, {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}, {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'},
+    {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'PNEU_DDS_TRANSPORT': 'shm'},
+    {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'FASTRTPS_DEFAULT_PROFILES_FILE': '/own.xml'},
+])
+def test_env_sh_applies_the_same_rule(given):
+    """``scripts/env.sh`` (for a shell's own ROS processes) sets what the launcher's rule
+    sets (its twin in bash)."""
+    keys = ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'FASTRTPS_DEFAULT_PROFILES_FILE',
+            'FASTDDS_BUILTIN_TRANSPORTS')
+    base = {k: v for k, v in os.environ.items() if k not in keys + ('PNEU_DDS_TRANSPORT',
+                                                                     'FASTDDS_DEFAULT_PROFILES_FILE')}
+    base['RMW_IMPLEMENTATION'] = 'rmw_fastrtps_cpp'
+    script = f'source {REPO / "scripts" / "env.sh"} --no-install && env -0'
+    out = subprocess.run(['bash', '-c', script], env={**base, **given}, capture_output=True,
+                         text=True, check=True).stdout
+    after = dict(item.split('=', 1) for item in out.split('\0') if '=' in item)
+    expected = {**given, **transport_env({**base, **given})}
+    assert {k: after.get(k) for k in keys} == {k: expected.get(k) for k in keys}

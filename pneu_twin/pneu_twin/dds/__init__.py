@@ -19,7 +19,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-UDP_LOCALHOST_PROFILE = Path(__file__).with_name('udp_localhost.xml')
+# resolved: the source file under colcon's --symlink-install, the path scripts/env.sh names
+UDP_LOCALHOST_PROFILE = Path(__file__).resolve().with_name('udp_localhost.xml')
 RANGE_ENV = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 PROFILE_ENVS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 BUILTIN_ENV = 'FASTDDS_BUILTIN_TRANSPORTS'
