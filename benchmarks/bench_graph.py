@@ -102,9 +102,11 @@ def ping() -> None:
 
 def raw_round_trips() -> float:
     """Round trips/s of a ping process and a pong process (both children, like the nodes)."""
-    child = subprocess.Popen([sys.executable, __file__, '--pong'], env=os.environ.copy())
+    from pneu_twin.dds import transport_env
+    env = dict(os.environ, **transport_env(os.environ))   # the nodes' transport (launcher)
+    child = subprocess.Popen([sys.executable, __file__, '--pong'], env=env)
     try:
-        out = subprocess.run([sys.executable, __file__, '--ping'], env=os.environ.copy(),
+        out = subprocess.run([sys.executable, __file__, '--ping'], env=env,
                              capture_output=True, text=True, timeout=120).stdout
     finally:
         child.send_signal(2)

@@ -6,7 +6,9 @@ one node once both valves are commanded, and measures from this process (one mor
 participant, see ``kill_stall_trial.py``) how long A's states and A's commands stop
 arriving, and reads the plant's log for valve A being centred by its command timeout
 (A's loop stalled past it) and for late periods.  The distribution over the trials:
-max, median, how many stalled > 0.1 s and > 1 s.
+max, median, how many stalled > 0.1 s and > 1 s; ``--victim none`` is the control (the
+same windows, nothing killed), which separates what the kill does from what the load
+does.
 
 ``python benchmarks/bench_kill_stall.py [--trials N] [--victim NAME ...] [--busy]
 [--transport udp|shm ...] [--window S]``.  ``--busy`` runs two busy CPU loops beside
@@ -32,7 +34,7 @@ BUSY_LOOP = 'import time\nend = time.monotonic() + {s}\nwhile time.monotonic() <
 # a killed participant stays in its peers' discovery until its lease ends (Fast DDS:
 # 20 s): a domain is reused only after that, or the next graph would see a rival
 DOMAIN_COOLDOWN_S = 25.0
-VICTIMS = ('controller_b', 'controller_a', 'splitter', 'recorder')
+VICTIMS = ('controller_b', 'controller_a', 'splitter', 'recorder', 'none')   # none: control
 
 
 def summary(name: str, values: list[float]) -> str:

@@ -136,7 +136,8 @@ def run_trial(victim: str, window_s: float, out_dir: Path, transport: str,
     """Start the real-time graph (plus a recorder when ``victim`` is the recorder), wait
     until both valves are commanded, SIGKILL ``victim`` and read ``window_s`` more.
 
-    :param victim: node name: controller_b, controller_a, splitter or recorder.
+    :param victim: node name: controller_b, controller_a, splitter or recorder; 'none'
+        for the control (nothing killed, the same windows).
     :param window_s: how long to watch after the kill [s].
     :param out_dir: where the recorder's bag goes.
     :param transport: the graph's ``PNEU_DDS_TRANSPORT`` (udp, shm; see
@@ -169,7 +170,8 @@ def run_trial(victim: str, window_s: float, out_dir: Path, transport: str,
             reader.spin(SETTLE_S)
             shm = shm_mappings(plant.proc.pid)
             kill_ns = time.time_ns()
-            launcher[victim].signal(signal.SIGKILL)
+            if victim != 'none':    # 'none': the control, the same window without a kill
+                launcher[victim].signal(signal.SIGKILL)
             reader.spin(window_s)
             end_ns = time.time_ns()
             lines = list(plant.lines)
