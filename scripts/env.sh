@@ -7,16 +7,16 @@ case ":$PATH:" in *":$VIRTUAL_ENV/bin:"*) ;; *) export PATH="$VIRTUAL_ENV/bin:$P
 export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
 export CMAKE_PREFIX_PATH="$VIRTUAL_ENV${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
-# DDS over UDPv4 only, no Fast DDS shared memory (a SIGKILLed node's shared memory held
-# up the others: README, "DDS transport").  The same rule as pneu_twin/dds/__init__.py
+# PNEU_DDS_TRANSPORT=udp: DDS over UDPv4 only, no Fast DDS shared memory (README, "DDS
+# transport"; default shm, Fast DDS as it is).  The same rule as pneu_twin/dds/__init__.py
 # (transport_env, which the launcher applies to every node it starts), for this shell's
-# own ROS processes; PNEU_DDS_TRANSPORT=shm or a profile file of your own opts out.
+# own ROS processes; a profile file of your own is left alone.
 _pneu_profile="$_pneu_repo/pneu_twin/pneu_twin/dds/udp_localhost.xml"
 case "${FASTRTPS_DEFAULT_PROFILES_FILE:-}:${FASTDDS_DEFAULT_PROFILES_FILE:-}" in
     ":" | "$_pneu_profile:" | ":$_pneu_profile" | "$_pneu_profile:$_pneu_profile") _pneu_own=1 ;;
     *) _pneu_own=0 ;;
 esac
-if [ "${PNEU_DDS_TRANSPORT:-udp}" = udp ] && [ "$_pneu_own" = 1 ] &&
+if [ "${PNEU_DDS_TRANSPORT:-shm}" = udp ] && [ "$_pneu_own" = 1 ] &&
    [ "${RMW_IMPLEMENTATION#rmw_fastrtps}" != "$RMW_IMPLEMENTATION" ]; then
     case "${ROS_AUTOMATIC_DISCOVERY_RANGE:-SUBNET}" in
         LOCALHOST|localhost)

@@ -1,4 +1,5 @@
-"""The twin's DDS transport choice (ROS-free): which variables make a process UDPv4-only.
+"""The twin's DDS transport choice (ROS-free): which variables make a process UDPv4-only
+(``PNEU_DDS_TRANSPORT=udp``; the default leaves Fast DDS as it is).
 
 That a process started with them really has no shared memory is tested where a graph
 runs (``tests/graph/test_realtime.py``: the plant maps no /dev/shm/fastrtps_* file).
@@ -14,7 +15,7 @@ import pytest
 from pneu_twin.dds import UDP_LOCALHOST_PROFILE, transport_env
 from tests.helpers import REPO
 
-FASTDDS = {'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp'}
+FASTDDS = {'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp', 'PNEU_DDS_TRANSPORT': 'udp'}
 
 
 def test_localhost_discovery_becomes_the_udp_localhost_profile():
@@ -31,6 +32,12 @@ def test_localhost_discovery_becomes_the_udp_localhost_profile():
 def test_subnet_discovery_gets_udp_builtin_transports(scope):
     env = {**FASTDDS, **({} if scope is None else {'ROS_AUTOMATIC_DISCOVERY_RANGE': scope})}
     assert transport_env(env) == {'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
+
+
+def test_the_default_leaves_fast_dds_as_it_is():
+    env = {'RMW_IMPLEMENTATION': 'rmw_fastrtps_cpp', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    assert transport_env(env) == {}
+    assert transport_env({**env, 'PNEU_DDS_TRANSPORT': ''}) == {}
 
 
 @pytest.mark.parametrize('env', [
@@ -64,10 +71,15 @@ def test_the_profile_is_udp_only_on_localhost():
     assert participant.find('.//d:metatrafficMulticastLocatorList', ns) is None
 
 
+UDP = {'PNEU_DDS_TRANSPORT': 'udp'}
+
+
 @pytest.mark.parametrize('given', [
-    {}, {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}, {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'},
+    {}, {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}, UDP,
+    {**UDP, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'},
+    {**UDP, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'},
     {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'PNEU_DDS_TRANSPORT': 'shm'},
-    {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'FASTRTPS_DEFAULT_PROFILES_FILE': '/own.xml'},
+    {**UDP, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'FASTRTPS_DEFAULT_PROFILES_FILE': '/own.xml'},
 ])
 def test_env_sh_applies_the_same_rule(given):
     """``scripts/env.sh`` (for a shell's own ROS processes) sets what the launcher's rule

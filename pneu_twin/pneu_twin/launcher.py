@@ -74,7 +74,7 @@ class NodeProcess:
         self._prefix = f'[{self.name}] ' if prefix else ''
         self._cond = threading.Condition()
         child_env = dict(env if env is not None else os.environ, RCUTILS_COLORIZED_OUTPUT='0')
-        child_env.update(transport_env(child_env))   # UDPv4 only: see pneu_twin.dds
+        child_env.update(transport_env(child_env))   # PNEU_DDS_TRANSPORT: see pneu_twin.dds
         if lifeline_fd is not None:
             child_env.update(lifeline_env(lifeline_fd))
         self.proc = subprocess.Popen(

@@ -8,6 +8,7 @@ each state of B (the DDS source timestamp, the plant's own system clock).
 """
 from __future__ import annotations
 
+import os
 import re
 import signal
 import time
@@ -156,15 +157,16 @@ def test_realtime_period_and_command_timeout():
 def test_a_killed_controller_does_not_stall_the_other_axis(two_busy_loops):
     """SIGKILL controller B beside two busy loops: A's loop (plant -> A -> plant) goes on.
 
-    Over Fast DDS's shared memory it did not always (``benchmarks/bench_kill_stall.py``,
-    two busy loops: A's states undelivered for 2.8-8.3 s after the kill, valve A centred
-    by its timeout), so the graph runs on UDPv4 only (:mod:`pneu_twin.dds`).  The bound is
-    the plant's own: valve A is centred when A's last command answers a state older than
-    the command timeout, so A's loop must never be held up that long: no timeout of
-    valve A after the kill, and no gap in A's states or commands as long as it, as this
-    reader saw them (DDS reception times, taken in Fast DDS's receive thread: this
-    process's own Python being starved does not count).  Healthy gaps beside two busy
-    loops reach 0.35 s (README, the command timeout).
+    The bound is the plant's own: valve A is centred when A's last command answers a
+    state older than the command timeout, so A's loop must never be held up that long:
+    no timeout of valve A after the kill, and no gap in A's states or commands as long
+    as it, as this reader saw them (DDS reception times, taken in Fast DDS's receive
+    thread: this process's own Python being starved does not count).  Healthy gaps
+    beside two busy loops reach 0.35 s (README, the command timeout).  The graph runs on
+    the transport ``PNEU_DDS_TRANSPORT`` asks for (:mod:`pneu_twin.dds`), checked here.
+    ``benchmarks/bench_kill_stall.py`` has the distributions; at load 10-16 (two busy
+    loops and other work on the 2 cores) gaps of seconds appeared with and without a
+    kill, so this test is about a machine no busier than two busy loops make it.
     """
     params = load_params('paper')
     specs = graph_for_params(params, 'paper', sim_time=False,
@@ -180,8 +182,10 @@ def test_a_killed_controller_does_not_stall_the_other_axis(two_busy_loops):
                                     and plant.wait_for_line('valve b: commands arriving', 0)
                                     and times.count('state') > 0 and times.count('valve') > 0,
                                     60.0), plant.output()[-3000:]
-            # the transport is UDP: the plant maps no Fast DDS shared-memory file
-            assert shm_mappings(plant.proc.pid) == 0, 'the plant uses shared memory'
+            # the transport is the one asked for (PNEU_DDS_TRANSPORT, default shm): the
+            # plant maps Fast DDS shared-memory files unless it runs on UDP only
+            udp = os.environ.get('PNEU_DDS_TRANSPORT') == 'udp'
+            assert (shm_mappings(plant.proc.pid) == 0) == udp, (udp, 'shared memory mapped?')
             times.spin_until(lambda: False, 1.0)
             kill_ns = time.time_ns()
             launcher['controller_b'].signal(signal.SIGKILL)

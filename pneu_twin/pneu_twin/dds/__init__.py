@@ -1,10 +1,13 @@
-"""The twin's DDS transport: UDPv4 only, no Fast DDS shared memory (ROS-free).
+"""The twin's DDS transport on request: UDPv4 only, no Fast DDS shared memory (ROS-free).
 
-Why: a participant SIGKILLed while the others send to it over Fast DDS's shared-memory
-transport leaves its ports and buffers behind, and the writers to it (the plant's
-executor, in its synchronous publications) are held up by them (README, "DDS
-transport", and ``benchmarks/bench_kill_stall.py``).  Over UDP a dead reader is a
-closed socket: the datagrams are dropped by the kernel.
+``PNEU_DDS_TRANSPORT=udp`` runs the launcher's nodes (and, through ``scripts/env.sh``, a
+shell's ROS processes) on UDPv4 alone; the default, ``shm``, leaves Fast DDS as it is
+(shared memory and UDPv4).  Why one may want it: a participant SIGKILLed while the
+others exchange data with it over shared memory leaves its segments, ports and their
+interprocess locks behind; over UDP a dead reader is a closed socket.  Why it is not
+the default: ``benchmarks/bench_kill_stall.py`` did not show it removing the stalls
+seen after a kill (README, "DDS transport"), and a lock-step step costs the plant more
+CPU over UDP.
 
 How: rmw_fastrtps (Jazzy) puts its own transports (shared memory and UDPv4) on every
 participant when ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, over any XML profile and
@@ -24,24 +27,25 @@ UDP_LOCALHOST_PROFILE = Path(__file__).resolve().with_name('udp_localhost.xml')
 RANGE_ENV = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 PROFILE_ENVS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 BUILTIN_ENV = 'FASTDDS_BUILTIN_TRANSPORTS'
-# ``PNEU_DDS_TRANSPORT=shm`` keeps Fast DDS's shared memory (to measure it, or for a
-# graph whose processes are never killed)
+# ``PNEU_DDS_TRANSPORT``: ``shm`` (default) keeps Fast DDS's shared memory, ``udp`` removes it
 CHOICE_ENV = 'PNEU_DDS_TRANSPORT'
 CHOICES = ('udp', 'shm')
+DEFAULT_CHOICE = 'shm'
 
 
 def transport_env(env: Mapping[str, str]) -> dict[str, str]:
     """The variables to set over ``env`` so that a ROS process started with it uses
-    UDPv4 only (empty: nothing to change).
+    UDPv4 only when ``PNEU_DDS_TRANSPORT=udp`` (empty: nothing to change).
 
-    Left alone: another rmw than Fast DDS, a profile file of the user's, a transport
-    choice already made (``FASTDDS_BUILTIN_TRANSPORTS``), discovery OFF or
-    SYSTEM_DEFAULT (the user's own profile decides), ``PNEU_DDS_TRANSPORT=shm``.
+    Left alone: ``PNEU_DDS_TRANSPORT`` unset or ``shm``, another rmw than Fast DDS, a
+    profile file of the user's, a transport choice already made
+    (``FASTDDS_BUILTIN_TRANSPORTS``), discovery OFF or SYSTEM_DEFAULT (the user's own
+    profile decides).
 
     :param env: the process environment the ROS process will get.
     :raises ValueError: ``PNEU_DDS_TRANSPORT`` is neither ``udp`` nor ``shm``.
     """
-    choice = env.get(CHOICE_ENV, 'udp') or 'udp'
+    choice = env.get(CHOICE_ENV) or DEFAULT_CHOICE
     if choice not in CHOICES:
         raise ValueError(f'{CHOICE_ENV} = {choice!r} must be one of {", ".join(CHOICES)}')
     rmw = env.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp') or 'rmw_fastrtps_cpp'
