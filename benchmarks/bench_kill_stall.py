@@ -48,7 +48,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument('--trials', type=int, default=10)
     parser.add_argument('--victim', nargs='+', default=['controller_b'], choices=VICTIMS)
     parser.add_argument('--busy', action='store_true', help='two busy CPU loops beside')
-    parser.add_argument('--transport', nargs='+', default=['udp'], choices=('udp', 'shm'))
+    parser.add_argument('--transport', nargs='+', default=['shm', 'udp'], choices=('udp', 'shm'))
     parser.add_argument('--window', type=float, default=4.0,
                         help='how long to watch after the kill [s]')
     args = parser.parse_args(argv)
