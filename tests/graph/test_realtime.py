@@ -1,5 +1,6 @@
 """Real-time mode over real DDS: plant time follows the wall clock; a dead controller's
-valve is centred within the timeout of the last state it answered.
+valve is centred within the timeout of the last state it answered, and the other axis
+goes on being answered.
 
 The plant, both controllers and the splitter run as separate processes; this
 process publishes a setpoint, records the states, and reads when the plant published
@@ -7,6 +8,7 @@ each state of B (the DDS source timestamp, the plant's own system clock).
 """
 from __future__ import annotations
 
+import os
 import re
 import signal
 import time
@@ -22,6 +24,7 @@ from pneu_twin.launcher import Launcher  # noqa: E402
 from pneu_twin.setpoint_client import LatchedSetpoint  # noqa: E402
 from pneu_twin.model.params import load_params  # noqa: E402
 from pneu_twin.plant_node import DEFAULT_COMMAND_TIMEOUT_S  # noqa: E402
+from tests.helpers.dds_times import ReceptionTimes, shm_mappings  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -149,3 +152,63 @@ def test_realtime_period_and_command_timeout():
         if published is not None:
             published.close()
         recorder.close()
+
+
+def test_a_killed_controller_does_not_stall_the_other_axis(two_busy_loops):
+    """SIGKILL controller B beside two busy loops: A's loop (plant -> A -> plant) goes on.
+
+    The bound is the plant's own: valve A is centred when A's last command answers a
+    state older than the command timeout, so A's loop must never be held up that long:
+    no timeout of valve A after the kill, and no gap in A's states or commands as long
+    as it, as this reader saw them (DDS reception times, taken in Fast DDS's receive
+    thread: this process's own Python being starved does not count).  Healthy gaps
+    beside two busy loops reach 0.35 s (README, the command timeout).  The graph runs on
+    the transport ``PNEU_DDS_TRANSPORT`` asks for (:mod:`pneu_twin.dds`), checked here.
+    ``benchmarks/bench_kill_stall.py`` has the distributions; at load 10-16 (two busy
+    loops and other work on the 2 cores) gaps of seconds appeared with and without a
+    kill, so this test is about a machine no busier than two busy loops make it.
+    """
+    params = load_params('paper')
+    specs = graph_for_params(params, 'paper', sim_time=False,
+                             plant_parameters={'command_timeout_s': TIMEOUT_S})
+    times = ReceptionTimes('kill_isolation_test')
+    setpoint = None
+    try:
+        with Launcher(out=None) as launcher:
+            launcher.start(specs)
+            setpoint = LatchedSetpoint(0.1, node_name='kill_isolation_setpoint')
+            plant = launcher['plant']
+            assert times.spin_until(lambda: plant.wait_for_line('valve a: commands arriving', 0)
+                                    and plant.wait_for_line('valve b: commands arriving', 0)
+                                    and times.count('state') > 0 and times.count('valve') > 0,
+                                    60.0), plant.output()[-3000:]
+            # the transport is the one asked for (PNEU_DDS_TRANSPORT, default shm): the
+            # plant maps Fast DDS shared-memory files unless it runs on UDP only
+            udp = os.environ.get('PNEU_DDS_TRANSPORT') == 'udp'
+            assert (shm_mappings(plant.proc.pid) == 0) == udp, (udp, 'shared memory mapped?')
+            times.spin_until(lambda: False, 1.0)
+            kill_ns = time.time_ns()
+            launcher['controller_b'].signal(signal.SIGKILL)
+
+            def b_centred() -> bool:
+                return any('valve b: last command' in l and log_stamp_ns(l) > kill_ns
+                           for l in list(plant.lines))
+            # B's valve is centred (the plant is stepping) and then the plant has had
+            # one more timeout's worth of time in which A's could have been too
+            assert times.spin_until(b_centred, 30.0), plant.output()[-3000:]
+            times.spin_until(lambda: False, 2 * TIMEOUT_S)
+            end_ns = time.time_ns()
+            lines = list(plant.lines)
+            assert plant.returncode is None
+    finally:
+        if setpoint is not None:
+            setpoint.close()
+        times.close()
+    a_timeouts = [l for l in lines if 'valve a: last command' in l and log_stamp_ns(l) > kill_ns]
+    state_gap_s = times.longest_gap_s('state', kill_ns, end_ns)
+    valve_gap_s = times.longest_gap_s('valve', kill_ns, end_ns)
+    report = (f"after B's kill ({(end_ns - kill_ns) * 1e-9:.1f} s watched): longest gap of A's "
+              f'states {state_gap_s:.3f} s, of its commands {valve_gap_s:.3f} s')
+    print(report)
+    assert not a_timeouts, (report, a_timeouts)
+    assert state_gap_s < TIMEOUT_S and valve_gap_s < TIMEOUT_S, (report, '\n'.join(lines[-40:]))
