@@ -77,6 +77,8 @@ class ComposedOutcome:
     :param errors: one line per failure.
     :param plant_summary: the plant's summary line (None without a plant).
     :param recording: (bag, messages per topic, report) of the recorder, if any.
+    :param stop_at_ns: wall-clock time of the first stop signal [ns], when ``'stopped'``.
+    :param stepped_ns: wall-clock time the spin ended (the plant stepped no more) [ns].
     """
 
     ended: str
@@ -85,6 +87,8 @@ class ComposedOutcome:
     errors: list[str] = field(default_factory=list)
     plant_summary: str | None = None
     recording: tuple[str, dict[str, int], str] | None = None
+    stop_at_ns: int | None = None
+    stepped_ns: int | None = None
 
 
 def component(module: str) -> type:
@@ -183,6 +187,7 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
         except Exception as error:     # a callback raised: this graph's nodes are unsound
             outcome.errors.append(f'a node raised: {error!r}')
             traceback.print_exc()
+        outcome.stepped_ns = time.time_ns()
         if on_stepped is not None:
             on_stepped()
         conflicts = tuple(name for name, n in nodes.items()
@@ -193,6 +198,7 @@ def run_composed(specs: Sequence[NodeSpec], *, setpoint_m: float | None = None,
             outcome.ended, outcome.conflicts = 'conflict', conflicts
         elif stop.done():
             outcome.ended, outcome.signum = 'stopped', stop.signum
+            outcome.stop_at_ns = stop.at_ns
         elif recorder is not None and recorder.writer.error is not None:
             outcome.ended = 'failed'
         else:

@@ -172,12 +172,22 @@ def _run_composed(specs: Sequence[NodeSpec], domain_id: int, setpoint_m: float |
         say(conflict_line(domain_id, outcome.conflicts))
         return 1
     if outcome.ended == 'stopped':
-        say('[launch] interrupted; stopping the nodes')
+        say(stop_line(outcome.signum, outcome.stop_at_ns, outcome.stepped_ns))
         return 129 if outcome.signum == signal.SIGHUP else 130
     if outcome.ended == 'done':
         say('[launch] scenario done; stopping the other nodes')
         return 0
     return 1
+
+
+def stop_line(signum: int | None, stop_at_ns: int | None, stepped_ns: int | None) -> str:
+    """The line of a composed graph stopped by a signal, with the signal's wall time
+    and how long after it the plant's stepping ended (the stop's own delay)."""
+    if signum is None or stop_at_ns is None or stepped_ns is None:
+        return '[launch] interrupted; stopping the nodes'
+    return (f'[launch] interrupted; stopping the nodes ({signal.Signals(signum).name} at '
+            f'{stop_at_ns / 1e9:.6f} s wall clock; stepping ended '
+            f'{(stepped_ns - stop_at_ns) / 1e9:.3f} s later)')
 
 
 HOST_NAME = 'graph'

@@ -30,9 +30,8 @@ The protocol, one JSON object per line:
   the next trial's start-up (about 1.5 s) overlaps this one's run, and this one's
   wind-down (flush, drain, bag close, exit) overlaps the next one's stepping.  A
   child's exit is seen as the end of its status pipe.
-- End of stdin: exit 0 at once (``os._exit`` after flushing: this process holds nothing
-  to clean up between graphs, and the interpreter's own teardown of rclpy, numba and
-  the rest took about 0.8 s of the study's end, each worker in turn).
+- End of stdin: exit 0 at once (``os._exit`` after flushing: nothing to clean up, and
+  the interpreter's teardown took ~0.8 s of the study's end, each worker in turn).
 
 Stopping: a stop signal to this process while a child runs is passed on to the
 child (in a process group of its own, so it gets each signal once), whose graph then
@@ -59,22 +58,20 @@ GO = b'G'        # worker -> gated child: step now
 
 class _Stops:
     """This process's stop signals: end at once while idle; while children run, pass
-    the signal on to each of them (their clean stop) and wait for them."""
+    the signal on to each of them (their clean stop) and wait for them.  The signals
+    are blocked around each fork (:func:`start_child`), so one that comes meanwhile is
+    handled once the new child's pid is known, and never by the child itself."""
 
     def __init__(self) -> None:
         self.children: set[int] = set()
-        self.forking = False
         self.seen: int | None = None
-        self.pending: int | None = None    # a signal that came while forking
         for signum in STOP_EXIT:
             signal.signal(signum, self._handle)
 
     def _handle(self, signum: int, _frame: object) -> None:
         self.seen = STOP_EXIT[signal.Signals(signum)]
-        if not self.children and not self.forking:
+        if not self.children:
             raise SystemExit(self.seen)
-        if self.forking:
-            self.pending = signum
         for pid in list(self.children):
             self.forward(pid, signum)
 
@@ -152,7 +149,10 @@ def _child(request: dict, stops: _Stops, status_fd: int, go_fd: int | None,
         for signum in STOP_EXIT:     # until the graph installs its own stop handling
             signal.signal(signum, signal.default_int_handler)
         os.setpgid(0, 0)
-        if stops.seen is not None:   # a signal came before the handlers above
+        # blocked since before the fork: one sent meanwhile to the worker's group
+        # reached this child too and raises here (the worker passes it on as well)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_EXIT)
+        if stops.seen is not None:   # the worker was stopping already
             raise KeyboardInterrupt
         for fd in inherited:
             os.close(fd)
@@ -184,6 +184,7 @@ def _child(request: dict, stops: _Stops, status_fd: int, go_fd: int | None,
         import traceback
         traceback.print_exc()
     finally:
+        signal.pthread_sigmask(signal.SIG_BLOCK, STOP_EXIT)   # nothing may skip the exit
         try:
             sys.stdout.flush()
             sys.stderr.flush()
@@ -201,16 +202,17 @@ def start_child(request: dict, stops: _Stops, children: list[_Child]) -> _Child:
     sys.stdout.flush()
     sys.stderr.flush()
     request = {**request, '_worker_pid': os.getpid()}
-    stops.forking = True     # a signal now is passed on once the pid is known
+    # a stop signal during the fork waits until the child's pid is known (and is not
+    # handled by the child with this process's handler, which would pass it on to the
+    # other children a second time: "stop now" to their recorders)
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_EXIT)
     try:
         pid = os.fork()
         if pid == 0:
             _child(request, stops, status_w, go_r, inherited)
         stops.children.add(pid)
-        if stops.pending is not None:
-            stops.forward(pid, stops.pending)
     finally:
-        stops.forking = False
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
     os.close(status_w)
     if go_r is not None:
         os.close(go_r)

@@ -5,6 +5,7 @@ killed mid-trial).  Real graphs over real DDS, 1 s trials, bags read back.
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -123,32 +124,75 @@ def test_a_worker_killed_mid_trial_fails_that_trial_and_the_next_runs(tmp_path):
     _wait_for(lambda: not _running(orphan), 30, 'the orphaned child to end')
 
 
-def _interrupt_doe(tmp_path, trials: str, ready) -> None:
+# The bound on the delay from the Ctrl-C of `pneu doe` to its graph's last step [s]: the
+# study's thread looks at signals every doe_runner.WAIT_S (0.1 s) and then signals the
+# workers at once; the worker passes the signal on from its select(); the graph's spin
+# loop looks at its stop every spinning.LOOK_PERIOD_S (0.1 s): 0.2 s of looks, plus
+# four processes' wake-ups on a loaded 2-core machine, allowed 0.8 s more (measured
+# 0.06-0.35 s beside two busy loops at load 5-7).
+STOP_DELAY_BOUND_S = 0.1 + 0.1 + 0.8
+
+
+def _default_sigint() -> None:
+    # A background job of a non-interactive shell (a suite started with `cmd &` in a
+    # script) inherits SIGINT ignored, and Python then leaves it ignored: `pneu doe`
+    # would never see the test's Ctrl-C (seen: the trial ran to its end, exit 0).
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def _interrupt_doe(tmp_path, trials: str, ready) -> int:
     """Start `pneu doe` with one job on ``trials``, Ctrl-C it once ``ready()`` holds: it
-    exits 130 and every process it started ends.  Each trial is 600 s of sim time: the
-    composed graph steps at 4-10x real time, and a 60 s trial once ran to its end (16 s)
-    between the test's ready and the stop under a busy-loop suite."""
+    exits 130 and every process it started ends.  Each trial is 600 s of sim time (the
+    composed graph steps at 1-10x real time): it cannot end by itself in the test.
+
+    :returns: the wall-clock time of the Ctrl-C [ns].
+    """
     command = [sys.executable, '-m', 'pneu_twin.cli', 'doe', '--out', str(tmp_path),
                '--trials', trials, '--duration', '600', '--jobs', '1']
-    doe = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    doe = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                           preexec_fn=_default_sigint)
     try:
         ready()
         family = psutil.Process(doe.pid).children(recursive=True)
         assert family, 'no worker process'
+        sent_ns = time.time_ns()
         doe.send_signal(signal.SIGINT)
         assert doe.wait(60) == 130, doe.stderr.read()
     finally:
         if doe.poll() is None:
             doe.kill()
     _wait_for(lambda: not any(_running(p) for p in family), 30, 'the workers to end')
+    return sent_ns
+
+
+def _last_state_publish_ns(bag) -> int:
+    """The publish time (the plant's wall clock, DDS source timestamp) of the bag's last
+    state of A [ns], read by the mcap library."""
+    from mcap.reader import make_reader
+
+    with open(bag, 'rb') as handle:
+        return max(message.publish_time for _schema, _channel, message in
+                   make_reader(handle).iter_messages(topics=[STATE_A_TOPIC]))
 
 
 def test_ctrl_c_stops_pneu_doe_and_its_workers(tmp_path):
+    """Ctrl-C while the trial steps: exit 130, the bag closed, no result, and the
+    graph's stepping ended within STOP_DELAY_BOUND_S of the Ctrl-C (the bag's last
+    state, and the graph's own account of its signal in its log)."""
     log = tmp_path / 'trial-1.log'
-    _interrupt_doe(tmp_path, '1', lambda: _wait_for(lambda: _log_says(log, STARTED), 180,
-                                                    'the run to start'))
-    assert '[recorder] wrote' in log.read_text()
-    assert not (tmp_path / 'trial-1.result.json').exists(), log.read_text()[-3000:]
+    sent_ns = _interrupt_doe(tmp_path, '1', lambda: _wait_for(
+        lambda: _log_says(log, STARTED), 180, 'the run to start'))
+    text = log.read_text()
+    assert '[recorder] wrote' in text
+    assert not (tmp_path / 'trial-1.result.json').exists(), text[-3000:]
+    delay_s = (_last_state_publish_ns(tmp_path / 'trial-1.mcap') - sent_ns) / 1e9
+    print(f'Ctrl-C to the last state: {delay_s:.3f} s (bound {STOP_DELAY_BOUND_S:g} s)')
+    assert delay_s < STOP_DELAY_BOUND_S, text[-1500:]
+    seen = re.search(r'SIGINT at ([0-9.]+) s wall clock; stepping ended (-?[0-9.]+) s later',
+                     text)
+    assert seen, text[-1500:]
+    assert 0 <= float(seen.group(1)) - sent_ns / 1e9 < STOP_DELAY_BOUND_S
+    assert float(seen.group(2)) < STOP_DELAY_BOUND_S
 
 
 def _bag_messages(path) -> dict[str, int]:

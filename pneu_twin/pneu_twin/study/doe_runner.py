@@ -46,6 +46,7 @@ import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import wait as futures_wait
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -59,6 +60,7 @@ if TYPE_CHECKING:   # annotations only: the model's import costs numba's start-u
     from ..model.closed_loop import StepScenario
     from .doe_workers import WorkerPool
 
+WAIT_S = 0.1   # the longest the study's thread waits before it looks at signals again [s]
 MAX_ATTEMPTS = 3
 """Graph runs per trial: a bag with samples lost by DDS is recorded again, up to this
 many runs in all (the lock-step run is deterministic, so a rerun is the same run)."""
@@ -223,12 +225,20 @@ def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario,
         # a worker takes its next trial while one runs (doe_workers.PIPELINE_DEPTH)
         threads_n = jobs * (pool.depth if pool is not None else 1)
         with ThreadPoolExecutor(max_workers=threads_n, thread_name_prefix='trial') as threads:
-            futures = [threads.submit(work, index) for index in to_run]
+            futures = []
             try:
+                futures.extend(threads.submit(work, index) for index in to_run)
+                # Timed waits: a signal that the kernel gives another thread (this one
+                # had it blocked, e.g. in a fork) is handled within WAIT_S, not only
+                # when a trial ends.
+                while futures_wait(futures, timeout=WAIT_S).not_done:
+                    pass
                 for future in futures:
                     future.result()
             except BaseException:    # interrupted: stop the running graphs, start no more
                 cancel.set()
+                if pool is not None:
+                    pool.interrupt()      # at once, not at each trial's next look
                 for future in futures:
                     future.cancel()
                 raise

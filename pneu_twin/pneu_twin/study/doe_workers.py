@@ -17,6 +17,8 @@ from __future__ import annotations
 import json
 import os
 import queue
+import signal
+import subprocess
 import threading
 import time
 from collections.abc import Iterator, Mapping
@@ -75,6 +77,7 @@ class GraphWorker:
         self._send_lock = threading.Lock()   # trials of one worker on two threads
         self._stop_lock = threading.Lock()
         self._stopped = False
+        self._interrupted = False
 
     @property
     def alive(self) -> bool:
@@ -129,7 +132,23 @@ class GraphWorker:
         with self._stop_lock:
             if not self._stopped:
                 self._stopped = True
+                if self._interrupted:    # SIGINT sent already: not a second one
+                    try:
+                        self._process.proc.wait(grace_s)
+                    except subprocess.TimeoutExpired:
+                        pass             # the supervisor's escalation follows
                 self._launcher.stop(grace_s)
+
+    def interrupt(self) -> None:
+        """Send the worker its stop (SIGINT: its graphs stop cleanly) now, once, without
+        waiting: the study's Ctrl-C, which does not wait for each trial's next look at
+        its cancel flag (:data:`POLL_S`).  :meth:`stop` then waits for the worker."""
+        with self._stop_lock:
+            if self._stopped or self._interrupted or not self.alive:
+                return
+            self._interrupted = True
+            self._process.stop_requested = True
+            self._process.signal(signal.SIGINT)
 
     @property
     def ready(self) -> bool:
@@ -228,6 +247,13 @@ class WorkerPool:
                 return worker
             with self._lock:
                 self._drop(worker)
+
+    def interrupt(self) -> None:
+        """Stop every worker's graphs now (:meth:`GraphWorker.interrupt`), not waiting."""
+        with self._lock:
+            workers = list(self._all)
+        for worker in workers:
+            worker.interrupt()
 
     def close(self) -> None:
         """End every worker (idle ones by closing their input), all told first and
