@@ -10,23 +10,15 @@ import multiprocessing
 import numpy as np
 import pytest
 
-from pneu_twin.calibration import (FitOptions, apply_values, calibrate, resolve_free,
-                                   table_reference)
+from pneu_twin.calibration import FitOptions, calibrate, resolve_free
 from pneu_twin.calibration.engine_jobs import _Jacobian
 from pneu_twin.calibration.residuals import Evaluator, point_residuals, simulate_points
 from pneu_twin.calibration.sim_pool import pool_is_open, simulation_pool
-from pneu_twin.model.closed_loop import StepScenario, settling_time_s, simulate_batch
-from pneu_twin.model.params import load_params
-from pneu_twin.study.sizes import sized_params
-
-SHORT = StepScenario(setpoint_m=0.1, duration_s=1.5)
-LEVELS = [(1, 1, 1, 1), (2, 2, 3, 1), (3, 3, 2, 1), (3, 2, 1, 3), (2, 3, 1, 2)]
-
+from tests.calibration.smooth_regime import LEVELS, smooth_params, twin_table
 
 @pytest.fixture(scope='module')
 def smooth_base():
-    paper = load_params('paper')
-    return apply_values(paper, resolve_free(['friction.breakaway_n'], paper), [20.0])
+    return smooth_params()
 
 
 @pytest.fixture(scope='module')
@@ -34,12 +26,7 @@ def table(smooth_base):
     """Settling times the twin itself gives at coulomb 45 N, gain 28 V/m, rounded to
     10 ms as a table would print them."""
     free = resolve_free(['friction.coulomb_n', 'control.gain_v_per_m'], smooth_base)
-    truth = apply_values(smooth_base, free, [45.0, 28.0])
-    times = [settling_time_s(r)
-             for r in simulate_batch([sized_params(truth, lv) for lv in LEVELS], SHORT)]
-    assert all(t is not None for t in times)
-    return table_reference(LEVELS, [round(t, 2) for t in times], scenario=SHORT,
-                           name='synthetic')
+    return twin_table(smooth_base, free, [45.0, 28.0], digits=2)
 
 
 def test_pool_splits_batches_without_changing_a_bit(smooth_base, table):

@@ -8,23 +8,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pneu_twin.calibration import (FitOptions, apply_values, calibrate, resolve_free,
-                                   table_reference)
+from pneu_twin.calibration import FitOptions, calibrate, resolve_free
 from pneu_twin.calibration.fit_result import ParameterEstimate
 from pneu_twin.calibration.profiles import (profile_bracket, profile_interval, profile_threshold,
                                             profiles_around)
 from pneu_twin.calibration.residuals import Evaluator, jacobian_points, simulate_points
 from pneu_twin.calibration.sim_pool import simulation_pool
-from pneu_twin.model.closed_loop import StepScenario, settling_time_s, simulate_batch
-from pneu_twin.model.params import load_params
-from pneu_twin.study.sizes import sized_params
+from tests.calibration.smooth_regime import smooth_params, twin_table
 
-SHORT = StepScenario(setpoint_m=0.1, duration_s=1.5)
-LEVELS = [(1, 1, 1, 1), (2, 2, 3, 1), (3, 3, 2, 1), (3, 2, 1, 3), (2, 3, 1, 2)]
 FREE = ['friction.coulomb_n', 'control.gain_v_per_m']
 STEP = 0.05
-
-
 GRID = np.linspace(0.0, 1.0, 5)
 
 
@@ -52,8 +45,7 @@ def test_an_interval_of_the_answer_alone_is_said_to_be_narrower_than_its_grid():
 
 @pytest.fixture(scope='module')
 def smooth_base():
-    paper = load_params('paper')
-    return apply_values(paper, resolve_free(['friction.breakaway_n'], paper), [20.0])
+    return smooth_params()
 
 
 @pytest.fixture(scope='module')
@@ -65,12 +57,7 @@ def free(smooth_base):
 def table(smooth_base, free):
     """The twin's own settling times at coulomb 45 N, gain 28 V/m, printed to 0.1 s as
     Table IV prints them."""
-    truth = apply_values(smooth_base, free, [45.0, 28.0])
-    times = [settling_time_s(r)
-             for r in simulate_batch([sized_params(truth, lv) for lv in LEVELS], SHORT)]
-    assert all(t is not None for t in times)
-    return table_reference(LEVELS, [round(t, 1) for t in times], scenario=SHORT,
-                           name='synthetic')
+    return twin_table(smooth_base, free, [45.0, 28.0], digits=1)
 
 
 def expected_walk(full_grid, full_ssr, extra, centre, threshold):
