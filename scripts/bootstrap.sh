@@ -65,7 +65,7 @@ cat > "$VENV/bin/pneu" <<WRAP
 #!/usr/bin/env bash
 # pneu-twin front door (written by scripts/bootstrap.sh): sets up the ROS environment
 # of this workspace and runs the pneu command line.
-source "$REPO/scripts/env.sh"
+source "$REPO/scripts/env.sh" || exit \$?
 exec python -m pneu_twin.cli "\$@"
 WRAP
 chmod +x "$VENV/bin/pneu"

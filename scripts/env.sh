@@ -1,6 +1,14 @@
 # Source me: the environment of this workspace (venv + ROS prefix + colcon install).
 # `source scripts/env.sh --no-install` leaves out install/ (used during the build).
 _pneu_repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+# PNEU_DDS_TRANSPORT (below) is checked first: a bad value sets nothing.
+case "${PNEU_DDS_TRANSPORT:-shm}" in
+    udp|shm) ;;
+    *) echo "scripts/env.sh: PNEU_DDS_TRANSPORT = '$PNEU_DDS_TRANSPORT' must be one of udp, shm" \
+            "(nothing of this workspace's environment was set)" >&2
+       unset _pneu_repo
+       return 2 2>/dev/null || exit 2 ;;
+esac
 export VIRTUAL_ENV="$_pneu_repo/.venv"
 case ":$PATH:" in *":$VIRTUAL_ENV/bin:"*) ;; *) export PATH="$VIRTUAL_ENV/bin:$PATH" ;; esac
 # The wheels lay the venv out as a ROS prefix but do not export it.

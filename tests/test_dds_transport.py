@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import subprocess
+import sys
 import xml.etree.ElementTree as ET
 
 import pytest
@@ -95,3 +96,23 @@ def test_env_sh_applies_the_same_rule(given):
     after = dict(item.split('=', 1) for item in out.split('\0') if '=' in item)
     expected = {**given, **transport_env({**base, **given})}
     assert {k: after.get(k) for k in keys} == {k: expected.get(k) for k in keys}
+
+
+def test_pneu_and_env_sh_refuse_a_bad_choice_in_one_line():
+    """A bad ``PNEU_DDS_TRANSPORT`` is refused before anything runs, in one line naming
+    the variable and its values, exit 2: by ``scripts/env.sh`` (which then sets
+    nothing, and the ``pneu`` front door stops there) and by the command line itself
+    (``python -m pneu_twin.cli``, without the front door)."""
+    env = {**os.environ, 'PNEU_DDS_TRANSPORT': 'udpp'}
+    said = "PNEU_DDS_TRANSPORT = 'udpp' must be one of udp, shm"
+    for command, prefix in ((['pneu'], 'scripts/env.sh: '),
+                            ([sys.executable, '-m', 'pneu_twin.cli'], 'pneu simulate: error: ')):
+        out = subprocess.run([*command, 'simulate', '--duration', '0.1'], env=env,
+                             capture_output=True, text=True, timeout=120)
+        assert out.returncode == 2 and out.stdout == '', out
+        (line,) = out.stderr.strip().splitlines()
+        assert line.startswith(prefix + said), line
+    script = f'unset VIRTUAL_ENV; source {REPO / "scripts" / "env.sh"}; echo "$? ${{VIRTUAL_ENV:-unset}}"'
+    shell = subprocess.run(['bash', '-c', script], env=env, capture_output=True, text=True,
+                           timeout=60)
+    assert shell.stdout.split() == ['2', 'unset'], shell

@@ -8,11 +8,13 @@ them, and prints.  Each subcommand lives in its own module under
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Sequence
 from types import ModuleType
 
 from pneu_twin.commands.usage import UsageError
+from pneu_twin.dds import transport_env
 
 # name -> one-line help, in the order of `pneu --help`
 COMMANDS: dict[str, str] = {
@@ -113,6 +115,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     run: Callable[[argparse.Namespace], int] | None = getattr(args, 'run', None)
     if run is None:
         parser.print_help()
+        return 2
+    try:
+        transport_env(os.environ)   # a bad PNEU_DDS_TRANSPORT is refused before anything runs
+    except ValueError as error:
+        print(f'pneu {args.command}: error: {error}', file=sys.stderr)
         return 2
     try:
         return run(args)
