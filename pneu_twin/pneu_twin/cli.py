@@ -8,6 +8,7 @@ them, and prints.  Each subcommand lives in its own module under
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -133,5 +134,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
 
 
+def exit_after(status: int) -> None:
+    """Exit with ``status``, sparing the interpreter's teardown its collections.
+
+    What is garbage now is collected (its finalizers run); what is alive is frozen, so
+    the teardown's collections do not walk every object of statsmodels, scipy, numba
+    and matplotlib again (0.56-0.73 s of each command's end, measured; 0.08-0.09 s
+    frozen).  Nothing else is skipped: exit handlers run and the streams are flushed as
+    in any exit, and Python never promised ``__del__`` for objects alive at exit.
+    """
+    gc.collect()
+    gc.freeze()
+    sys.exit(status)
+
+
 if __name__ == '__main__':
-    sys.exit(main())
+    exit_after(main())
