@@ -57,7 +57,7 @@ from pathlib import Path
 from pneu_twin.calibration import (FitOptions, calibrate, resolve_free,
                                    table_reference_from_csv)
 from pneu_twin.calibration.settling import analysis_path
-from pneu_twin.calibration.sim_pool import available_cpus
+from pneu_twin.cpus import available_cpus
 from pneu_twin.commands.calibrate import DEFAULT_MIN_TRIAL_STEP
 from pneu_twin.engine.executors import InProcessExecutor, dask_executor
 from pneu_twin.model.closed_loop import StepScenario, simulate

@@ -23,7 +23,7 @@ from pneu_twin.bag import BagWriter, cdr
 from pneu_twin.calibration import (CalibrationError, FitOptions, Reference, allowed_names,
                                    apply_values, bag_reference, calibrate, preset_yaml,
                                    resolve_free, runs_reference, table_reference)
-from pneu_twin.calibration import residuals as residuals_module
+from pneu_twin.calibration import sim_pool as sim_pool_module
 from pneu_twin.calibration.residuals import Evaluator
 from pneu_twin.model.closed_loop import (SimulationResult, StepScenario, settling_time_s, simulate,
                                          simulate_batch)
@@ -129,15 +129,16 @@ def test_recovery_from_a_table(smooth_base):
 
 def test_table_and_bag_share_one_residual_path(monkeypatch, smooth_base):
     """Both kinds evaluate through simulate_points: one simulate_batch call per scenario
-    for a whole batch of points, whatever the reference kind."""
+    for a whole batch of points, whatever the reference kind (without a pool, the batch
+    runs in sim_pool's fallback)."""
     calls = []
-    real = residuals_module.simulate_batch
+    real = sim_pool_module.simulate_batch
 
     def counting(sets, scenario):
         calls.append((len(sets), scenario))
         return real(sets, scenario)
 
-    monkeypatch.setattr(residuals_module, 'simulate_batch', counting)
+    monkeypatch.setattr(sim_pool_module, 'simulate_batch', counting)
     free = resolve_free(['control.gain_v_per_m'], smooth_base)
     table = table_reference([(1, 1, 1, 1), (3, 3, 1, 2)], [0.5, 0.6], scenario=SHORT)
     steps = runs_reference([simulate(smooth_base, SHORT).run()], ['sim'])

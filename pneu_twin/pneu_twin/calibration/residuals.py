@@ -14,7 +14,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..model.closed_loop import SimulationResult, StepScenario, simulate_batch
+from ..model.closed_loop import SimulationResult, StepScenario
 from ..model.params import PlantParams
 from ..study.sizes import sized_params
 from .free import FreeParameter, apply_values
@@ -66,13 +66,6 @@ def simulate_points(reference: Reference, base: PlantParams, free: Sequence[Free
     return simulate_points_later(reference, base, free, points)()
 
 
-def _submit(sets: list[PlantParams],
-            scenario: StepScenario) -> Callable[[], list[SimulationResult]]:
-    if pool_is_open():
-        return submit_sets(sets, scenario)
-    return lambda: simulate_batch(sets, scenario)
-
-
 def simulate_points_later(reference: Reference, base: PlantParams,
                           free: Sequence[FreeParameter], points: Sequence[Sequence[float]]
                           ) -> Callable[[], list[list[SimulationResult]]]:
@@ -81,7 +74,7 @@ def simulate_points_later(reference: Reference, base: PlantParams,
     ``results[point][item]``.  Without a pool the runs are made when it is called."""
     n_items = len(reference.items)
     # inside a simulation pool the batch is split over its processes (same results)
-    pending = [(group, _submit([s for _, _, s in group], scenario))
+    pending = [(group, submit_sets([s for _, _, s in group], scenario))
                for scenario, group in _sets_by_scenario(reference, base, free, points).items()]
 
     def results() -> list[list[SimulationResult]]:

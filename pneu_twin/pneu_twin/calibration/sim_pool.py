@@ -16,7 +16,6 @@ is not available, or with one job, nothing changes: the batch runs here.
 from __future__ import annotations
 
 import multiprocessing
-import os
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -31,14 +30,6 @@ from ..model.params import PlantParams
 _active: list[tuple[ProcessPoolExecutor, int]] = []
 # CPU seconds the pool's workers spent on the jobs that came back (a benchmark's figure)
 _worker_cpu_s = [0.0]
-
-
-def available_cpus() -> int:
-    """CPUs this process may run on (its affinity mask where the OS has one)."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:      # not Linux
-        return max(1, os.cpu_count() or 1)
 
 
 @contextmanager

@@ -156,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
         print(f'pneu calibrate: on {executor.kind} ({executor.workers} worker(s))',
               file=sys.stderr, flush=True)
     try:
-        from ..calibration.sim_pool import available_cpus
+        from ..cpus import available_cpus
         result = calibrate(reference, base, free, options, executor,
                            jobs=args.jobs if args.jobs is not None else available_cpus())
     except ValueError as error:   # a setpoint the sizes cannot reach, from the batch

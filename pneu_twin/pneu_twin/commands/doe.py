@@ -22,12 +22,12 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from pneu_twin.commands.usage import UsageError
+from pneu_twin.cpus import available_cpus
 
 MAX_JOBS = 9    # the L9's trials: more jobs than trials would only idle
 
@@ -84,10 +84,9 @@ def _check_options(args: argparse.Namespace) -> None:
     """The options' own ranges (cheap: before anything starts)."""
     if args.jobs is None:
         # one graph per core: the trials' results do not depend on it (tested), only the
-        # time.  The CPUs this process may run on, as calibration.sim_pool.available_cpus
-        # counts them, but not imported from there: the calibration package's import
-        # (scipy.optimize, numba, ...) took 3-37 s before the workers could even start.
-        args.jobs = min(_available_cpus(), MAX_JOBS)
+        # time.  From pneu_twin.cpus, not the calibration package, whose import
+        # (scipy.optimize, numba, ...) took up to 37 s before the workers could even start.
+        args.jobs = min(available_cpus(), MAX_JOBS)
     if not 1 <= args.jobs <= MAX_JOBS:
         raise UsageError(f'--jobs {args.jobs} is outside the allowed range [1, {MAX_JOBS}]')
     if not (math.isfinite(args.duration) and args.duration > 0):
@@ -96,13 +95,6 @@ def _check_options(args: argparse.Namespace) -> None:
         raise UsageError(f'--setpoint {args.setpoint!r} must be a positive number of metres')
     if args.out.exists() and not args.out.is_dir():
         raise UsageError(f'--out {args.out} exists and is not a folder')
-
-
-def _available_cpus() -> int:
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:      # not Linux
-        return max(1, os.cpu_count() or 1)
 
 
 def _check_params(args: argparse.Namespace) -> None:
