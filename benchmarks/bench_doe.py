@@ -1,9 +1,10 @@
 """`pneu doe` benchmark: the nine L9 trials through ROS (5 s each), in four ways, in
 one run so that the ratios compare like with like on a shared machine:
 
-- ``workers``: composed graphs in long-lived warm workers (the default since issue
-  12), with 1 and 2 jobs; ``workers-2-no-overlap``: the same, each worker taking one
-  trial at a time (``--no-overlap``: no start-up of the next graph while one steps);
+- ``workers``: composed graphs in the long-lived warm worker (the default since issue
+  12), with 1 and 2 jobs (its lanes); ``workers-2-no-overlap``: the same, each lane
+  taking one trial at a time (``--no-overlap``: no start-up of the next graph while
+  one steps);
 - ``per-trial``: composed graphs, each in a fresh child process of its own (the path
   before issue 12: ``--process-per-trial``), 2 jobs: the baseline of the aim's ratio;
 - ``processes``: one process per node (``--processes``), 2 jobs;
@@ -15,9 +16,11 @@ state by state (positions, velocities, pressures of A and B at every sample).
 Each `pneu doe` runs in a fresh temporary folder (nothing to resume) with
 --no-confirm --no-factorial, so the figure is the trials alone (graph runs, bag
 analysis, the Taguchi analysis and the offline comparison of the nine), from the
-command's start to its exit.  The load average is printed beside every figure:
-on 2 cores shared with other work the absolute times are noisy; the ratios within
-one run are what counts.
+command's start to its exit, and the CPU time of the command and every process it
+started (user + system, of the reaped descendants: ``RUSAGE_CHILDREN``).  The load
+average is printed beside every figure: on 2 cores shared with other work the
+absolute times are noisy; the ratios within one run are what counts, and the CPU
+time, which the load moves less than the wall time.
 
 ``python benchmarks/bench_doe.py [--modes workers-2,per-trial-2,...]``; a mode named
 more than once runs each time afresh (alternate modes to see the noise), and its best
@@ -54,17 +57,27 @@ def _isolate() -> object | None:
     return lease
 
 
-def time_doe(folder: Path, jobs: int, flags: tuple[str, ...]) -> tuple[float, int]:
-    """Wall time [s] and exit status of one ``pneu doe`` of the nine trials."""
+def _children_cpu_s() -> float:
+    import resource
+
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def time_doe(folder: Path, jobs: int, flags: tuple[str, ...]) -> tuple[float, float, int]:
+    """Wall time [s], CPU time [s] (the command's and its descendants') and exit status
+    of one ``pneu doe`` of the nine trials."""
+    cpu_before = _children_cpu_s()
     start = time.monotonic()
     done = subprocess.run([sys.executable, '-m', 'pneu_twin.cli', 'doe', '--out', str(folder),
                            '--jobs', str(jobs), '--duration', str(DURATION_S),
                            '--no-confirm', '--no-factorial', *flags],
                           capture_output=True, text=True, env=os.environ.copy())
     wall_s = time.monotonic() - start
+    cpu_s = _children_cpu_s() - cpu_before
     if done.returncode != 0:
         print(done.stderr[-2000:], file=sys.stderr)
-    return wall_s, done.returncode
+    return wall_s, cpu_s, done.returncode
 
 
 # the study's figures that must not depend on how the graphs ran (wall times may)
@@ -139,13 +152,14 @@ def main() -> None:
         for n, mode in enumerate(modes):
             jobs, flags = MODES[mode]
             load = os.getloadavg()[0]
-            wall_s, status = time_doe(folders[n], jobs, flags)
+            wall_s, cpu_s, status = time_doe(folders[n], jobs, flags)
             walls[mode] = min(wall_s, walls.get(mode, wall_s))
             aim = f' (aim < {AIM_S:g} s)' if mode.startswith('workers') else ''
             same = ('' if n == 0 or status != 0 else
                     f'; states and study figures {"identical to" if same_states(folders[0], folders[n]) else "DIFFER from"} {modes[0]}')
             print(f'pneu doe, 9 trials x {DURATION_S:g} s, {mode} (--jobs {jobs} '
-                  f'{" ".join(flags)}): {wall_s:.1f} s wall{aim}, {wall_s / 9:.1f} s per trial'
+                  f'{" ".join(flags)}): {wall_s:.1f} s wall{aim}, {wall_s / 9:.1f} s per trial, '
+                  f'{cpu_s:.1f} s CPU'
                   f'{"" if status == 0 else f"; EXIT {status}"}{same}; load average '
                   f'{load:.1f} before, {os.getloadavg()[0]:.1f} after', flush=True)
     ok = [m for m in walls if m.startswith('workers')]
@@ -161,7 +175,7 @@ def main() -> None:
     if 'workers-2-no-overlap' in walls and 'workers-2' in walls:
         print(f'workers, 2 jobs: the next graph starting up while one steps: '
               f'{walls["workers-2-no-overlap"] / walls["workers-2"]:.2f}x the speed of one '
-              'graph at a time per worker (best of each mode)')
+              'graph at a time per lane (best of each mode)')
     if 'workers-1' in walls and 'workers-2' in walls:
         print(f'workers: 2 jobs {walls["workers-1"] / walls["workers-2"]:.2f}x the speed of 1')
 

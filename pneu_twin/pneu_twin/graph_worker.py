@@ -1,12 +1,15 @@
-"""A long-lived, warmed-up process that runs composed graphs one after another (``pneu doe``).
+"""A long-lived, warmed-up process that runs composed graphs for the study (``pneu doe``).
 
-``python -m pneu_twin.graph_worker``, started once per job by the study
+``python -m pneu_twin.graph_worker [--lanes N]``, started once per study by the study
 (:class:`pneu_twin.study.doe_workers.GraphWorker`) under the supervisor and
 :mod:`pneu_twin.lifeline`, like every node process.  Why: a child process per trial
 paid Python's, rclpy's and the model's (numba) start-up before every trial, about
 20 s on a loaded 2-core machine.  This process pays it once: it imports rclpy, the
-nodes and the bag writer and loads the compiled model kernel, and then, for each
-trial, **forks**.  The forked child inherits all of that warm and is otherwise the
+nodes and the bag writer, loads the compiled model kernel and the message types'
+C type support, and then, for each trial, **forks**.  One worker serves every job
+of the study (``--lanes``, ``pneu doe --jobs``): up to that many graphs step at once,
+each a child of its own, so the warm-up (about 2.5 s of CPU) is paid once, not once
+per job.  The forked child inherits all of that warm and is otherwise the
 child process a trial always had: it joins the trial's ROS domain through its
 environment (``ROS_DOMAIN_ID``, set before its rclpy context exists), runs
 :func:`pneu_twin.graph_run.main` (the composed graph, its own DDS participant, its
@@ -21,15 +24,19 @@ The protocol, one JSON object per line:
   description>, "domain_id": id, "log": path, "append": bool}``.
 - stdout: :data:`READY` once warm, then after each graph ``REPLY {"seq": n,
   "status": s}`` with the child's exit status (128 + N for a child killed by signal N).
-- Requests may come before the last one's reply (``pneu doe`` sends a job's next trial
-  while its current one runs): one graph steps at a time, the next one's child is
-  forked at once and **gated**: it creates its nodes (so their discovery and the
-  plant's 1 s discovery settle run meanwhile) and spins them without the plant and its
-  setpoint-free start, until this process opens its gate (:data:`GO` on a pipe) when
-  the running child says its plant has ended (:data:`STEPPED` on its status pipe).  So
-  the next trial's start-up (about 1.5 s) overlaps this one's run, and this one's
-  wind-down (flush, drain, bag close, exit) overlaps the next one's stepping.  A
-  child's exit is seen as the end of its status pipe.
+- Requests may come before the last one's reply (``pneu doe`` sends a lane's next trial
+  while its current one runs): up to ``--lanes`` graphs step at a time; a request
+  beyond them is forked at once and **gated**: its child creates its nodes (so their
+  discovery and the plant's 1 s discovery settle run meanwhile) and spins them without
+  the plant and its setpoint-free start, until this process opens its gate (:data:`GO`
+  on a pipe) when a stepping child says its plant has ended (:data:`STEPPED` on its
+  status pipe); gates open in the order the requests came.  So the next trial's
+  start-up (about 1.5 s) overlaps a running one, and that one's wind-down (flush,
+  drain, bag close, exit) overlaps the next one's stepping.  A child's exit is seen
+  as the end of its status pipe.
+- ``{"stop": n}`` stops request ``n``'s graph alone (a trial past its time limit): its
+  child gets SIGINT, its graph stops cleanly, and its reply follows as usual; the
+  other graphs go on.
 - End of stdin: exit 0 at once (``os._exit`` after flushing: nothing to clean up, and
   the interpreter's teardown took ~0.8 s of the study's end, each worker in turn).
 
@@ -42,6 +49,7 @@ died gets SIGTERM from the kernel (parent-death signal), as a node whose launche
 """
 from __future__ import annotations
 
+import gc
 import json
 import os
 import select
@@ -124,6 +132,28 @@ def warm_up() -> None:
     from pneu_twin.model.plant import Plant
 
     Plant(load_params('paper')).step(VALVE_CENTRE_V, VALVE_CENTRE_V)
+    _load_type_supports()
+
+
+def _load_type_supports() -> None:
+    """Load the C type support of every message and service a graph's nodes use:
+    ours, /clock's and those of each node's own parameter services, type description
+    service, /rosout and /parameter_events.  rclpy loads each one at its first
+    publisher, subscription or service, which made the first node of every forked
+    child cost about 0.4 s of CPU; loaded here (libraries only: no context, no DDS
+    participant) they are the children's for free."""
+    from pneu_interfaces.msg import CylinderState, RunEnd, Setpoint, ValveCommand
+    from rcl_interfaces.msg import Log, ParameterEvent
+    from rcl_interfaces.srv import (DescribeParameters, GetParameters, GetParameterTypes,
+                                    ListParameters, SetParameters, SetParametersAtomically)
+    from rclpy.type_support import check_for_type_support
+    from rosgraph_msgs.msg import Clock
+    from type_description_interfaces.srv import GetTypeDescription
+
+    for kind in (CylinderState, RunEnd, Setpoint, ValveCommand, Clock, Log, ParameterEvent,
+                 DescribeParameters, GetParameters, GetParameterTypes, ListParameters,
+                 SetParameters, SetParametersAtomically, GetTypeDescription):
+        check_for_type_support(kind)
 
 
 def _stepped(fd: int) -> None:
@@ -192,9 +222,14 @@ def _child(request: dict, stops: _Stops, status_fd: int, go_fd: int | None,
             os._exit(status)         # not the worker's exit handlers: they are not ours
 
 
-def start_child(request: dict, stops: _Stops, children: list[_Child]) -> _Child:
-    """Fork the child for ``request``: gated while another child's plant steps."""
-    gated = any(not child.stepped for child in children)
+def _stepping(children: list[_Child]) -> int:
+    """How many children's plants step (their gates open, their plants not ended)."""
+    return sum(1 for child in children if child.go_fd is None and not child.stepped)
+
+
+def start_child(request: dict, stops: _Stops, children: list[_Child], lanes: int) -> _Child:
+    """Fork the child for ``request``: gated while ``lanes`` other children's plants step."""
+    gated = _stepping(children) >= lanes
     status_r, status_w = os.pipe()
     go_r, go_w = os.pipe() if gated else (None, None)
     inherited = [status_r] + ([go_w] if gated else []) + [
@@ -219,11 +254,12 @@ def start_child(request: dict, stops: _Stops, children: list[_Child]) -> _Child:
     return _Child(pid, int(request['seq']), status_r, go_w)
 
 
-def _open_next_gate(children: list[_Child]) -> None:
-    """Start the first gated child once no child's plant is stepping."""
-    if any(child.go_fd is None and not child.stepped for child in children):
-        return
+def _open_gates(children: list[_Child], lanes: int) -> None:
+    """Start gated children, first come first, while fewer than ``lanes`` plants step."""
+    free = lanes - _stepping(children)
     for child in children:
+        if free <= 0:
+            return
         if child.go_fd is not None:
             try:
                 os.write(child.go_fd, GO)
@@ -231,7 +267,7 @@ def _open_next_gate(children: list[_Child]) -> None:
                 pass
             os.close(child.go_fd)
             child.go_fd = None
-            return
+            free -= 1
 
 
 def _reap(child: _Child, stops: _Stops) -> None:
@@ -246,9 +282,18 @@ def _reap(child: _Child, stops: _Stops) -> None:
     print(REPLY + json.dumps({'seq': child.seq, 'status': status}), flush=True)
 
 
-def serve(stops: _Stops) -> int:
-    """Take requests from stdin and run their graphs until the end of stdin (0) or a
-    stop signal (its status, once every child has ended and been answered)."""
+def _stop_one(request: dict, stops: _Stops, children: list[_Child]) -> None:
+    """``{"stop": n}``: SIGINT to request ``n``'s child (its graph stops cleanly); one
+    that has ended already has its reply sent or coming."""
+    for child in children:
+        if child.seq == int(request['stop']):
+            stops.forward(child.pid, signal.SIGINT)
+
+
+def serve(stops: _Stops, lanes: int = 1) -> int:
+    """Take requests from stdin and run their graphs, up to ``lanes`` stepping at once,
+    until the end of stdin (0) or a stop signal (its status, once every child has ended
+    and been answered)."""
     children: list[_Child] = []
     stdin_fd = sys.stdin.fileno()
     reading, pending = True, b''
@@ -261,11 +306,13 @@ def serve(stops: _Stops) -> int:
                 *lines, pending = (pending + data).split(b'\n')
                 for line in filter(bytes.strip, lines):
                     request = json.loads(line)
-                    if stops.seen is not None:    # stopping: no new graph
+                    if 'stop' in request:
+                        _stop_one(request, stops, children)
+                    elif stops.seen is not None:    # stopping: no new graph
                         print(REPLY + json.dumps({'seq': request['seq'], 'status': stops.seen}),
                               flush=True)
                     else:
-                        children.append(start_child(request, stops, children))
+                        children.append(start_child(request, stops, children, lanes))
                 continue
             child = next(c for c in children if c.status_fd == fd)
             if os.read(fd, 64):
@@ -273,20 +320,41 @@ def serve(stops: _Stops) -> int:
             else:
                 _reap(child, stops)
                 children.remove(child)
-        _open_next_gate(children)
+        _open_gates(children, lanes)
         if stops.seen is not None and not children:
             return stops.seen
     return 0
 
 
-def main() -> int:
+def parse_lanes(argv: list[str]) -> int:
+    """``--lanes N`` (default 1): how many graphs may step at once.
+
+    :raises SystemExit: another argument, or N not an integer >= 1 (status 2).
+    """
+    import argparse
+
+    parser = argparse.ArgumentParser(prog='python -m pneu_twin.graph_worker')
+    parser.add_argument('--lanes', type=int, default=1, metavar='N',
+                        help='graphs stepping at once, >= 1 (default 1)')
+    lanes = parser.parse_args(argv).lanes
+    if lanes < 1:
+        parser.error(f'--lanes {lanes} is outside the allowed range [1, inf)')
+    return lanes
+
+
+def main(argv: list[str] | None = None) -> int:
+    lanes = parse_lanes(sys.argv[1:] if argv is None else argv)
     stops = _Stops()
     # the node processes' settings (pneu_twin.launcher): logs on stdout, plain text
     os.environ.setdefault('RCUTILS_LOGGING_USE_STDOUT', '1')
     os.environ['RCUTILS_COLORIZED_OUTPUT'] = '0'
     warm_up()
+    # What the warm-up loaded stays: no collection walks it again, here or in the
+    # forked children (whose collections then see only the trial's own objects)
+    gc.collect()
+    gc.freeze()
     print(READY, flush=True)
-    return serve(stops)
+    return serve(stops, lanes)
 
 
 def _exit_now(status: int) -> None:

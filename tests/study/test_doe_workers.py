@@ -1,6 +1,7 @@
-"""`pneu doe`'s long-lived graph workers: the same bags as a fresh process per trial,
-one worker process for trial after trial, and clean stops (cancel, Ctrl-C, a worker
-killed mid-trial).  Real graphs over real DDS, 1 s trials, bags read back.
+"""`pneu doe`'s long-lived graph worker: the same bags as a fresh process per trial,
+one worker process for trial after trial and for two lanes stepping at once, and clean
+stops (cancel, a trial past its time limit, Ctrl-C, a worker killed mid-trial).  Real
+graphs over real DDS, 1 s trials, bags read back.
 """
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ from pneu_control.contract import RUN_END_TOPIC, STATE_A_TOPIC
 from pneu_twin.bag import read_run
 from pneu_twin.model.closed_loop import StepScenario
 from pneu_twin.model.params import load_params
+from pneu_twin.study import doe_runner
 from pneu_twin.study.doe_runner import run_trial, run_trials
 from pneu_twin.study.doe_study import plan_l9
 from pneu_twin.study.doe_workers import WorkerPool
@@ -55,17 +57,35 @@ def _states(bag) -> dict[str, np.ndarray]:
             for axis in ('a', 'b') for name in FIELDS}
 
 
+def _state_publish_span_ns(bag) -> tuple[int, int]:
+    """The publish times (the plant's wall clock) of the bag's first and last state of A
+    [ns], read by the mcap library."""
+    from mcap.reader import make_reader
+
+    with open(bag, 'rb') as handle:
+        times = [message.publish_time for _schema, _channel, message in
+                 make_reader(handle).iter_messages(topics=[STATE_A_TOPIC])]
+    return min(times), max(times)
+
+
 def test_workers_record_the_bags_a_process_per_trial_records(tmp_path):
-    """Two trials in one worker, one after the other, the first against a fresh child
-    process: every state of every sample identical; the worker process is reused."""
-    plans = plan_l9(load_params('paper'), (2, 3))
+    """Three trials on two lanes of one worker, the first against a fresh child
+    process: every state of every sample identical; the one worker process ran all
+    three, two of them stepping at once."""
+    plans = plan_l9(load_params('paper'), (2, 3, 4))
     for side in ('workers', 'child'):
         (tmp_path / side).mkdir()
-    with WorkerPool(1) as pool:
-        pool.prestart(1)
+    with WorkerPool(2) as pool:
+        pool.prestart(len(plans))
         (worker,) = pool._all
-        new = run_trials(tmp_path / 'workers', plans, SCENARIO, pool=pool)
-        assert pool._all == [worker] and worker.alive     # the same process ran both
+        new = run_trials(tmp_path / 'workers', plans, SCENARIO, jobs=2, pool=pool)
+        assert pool._all == [worker] and worker.alive     # the same process ran all
+    # two lanes: two plants stepped at the same time (the second's first state came
+    # before the first's last), and the third waited at its gate until one had ended
+    first, second, third = sorted(_state_publish_span_ns(tmp_path / 'workers' / f'{plan.key}.mcap')
+                                  for plan in plans)
+    assert second[0] < first[1], (first, second)
+    assert third[0] > min(first[1], second[1]), (first, second, third)
     # one trial is enough for the old path (a fresh process costs seconds of start-up)
     old = run_trials(tmp_path / 'child', plans[:1], SCENARIO, per_trial_process=True)
     assert all(r.ok for r in new + old), [r.error for r in new + old]
@@ -98,6 +118,43 @@ def test_a_cancelled_trial_stops_cleanly_and_leaves_a_complete_bag(tmp_path):
     run = read_run(paths[1])            # closed with its footer: readable
     assert 0 < len(run.a.t_s) < long_run.samples
     assert '[recorder] wrote' in paths[0].read_text()
+
+
+def test_a_trial_past_its_time_limit_is_stopped_alone(tmp_path, monkeypatch):
+    """Two lanes: a 60 s trial allowed a few seconds of wall time is stopped cleanly
+    (its bag closed with part of the run) while the other lane's trial runs to its
+    end; the worker is not stopped, and runs the next trial."""
+    long_plan, short_plan, next_plan = plan_l9(load_params('paper'), (1, 2, 3))
+    long_run = StepScenario(0.1, 60.0)
+    limit_s = 5.0    # a worker's graph gets PIPELINE_DEPTH times this (10 s) to end
+    usual = doe_runner.trial_timeout_s
+    monkeypatch.setattr(doe_runner, 'trial_timeout_s',
+                        lambda scenario: limit_s if scenario is long_run else usual(scenario))
+    results = {}
+
+    def run(plan, scenario) -> None:
+        results[plan.key] = run_trial(tmp_path, plan, scenario, pool=pool)
+
+    with WorkerPool(2) as pool:
+        pool.prestart(2)
+        (worker,) = pool._all
+        _wait_for(lambda: worker.ready, 120, 'the worker to warm up')   # steps in time
+        threads = [threading.Thread(target=run, args=args)
+                   for args in ((long_plan, long_run), (short_plan, SCENARIO))]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+        assert pool._all == [worker] and worker.alive     # not stopped for the timeout
+        after = run_trial(tmp_path, next_plan, SCENARIO, pool=pool)
+        assert pool._all == [worker]
+    stopped, finished = results[long_plan.key], results[short_plan.key]
+    assert not stopped.ok and f'no end after {limit_s:.0f} s' in stopped.error, stopped.error
+    run_a = read_run(tmp_path / f'{long_plan.key}.mcap')   # closed with its footer
+    assert 0 < len(run_a.a.t_s) < long_run.samples
+    assert '[recorder] wrote' in (tmp_path / f'{long_plan.key}.log').read_text()
+    for result in (finished, after):
+        assert result.ok and result.samples == SCENARIO.samples, result.error
 
 
 def test_a_worker_killed_mid_trial_fails_that_trial_and_the_next_runs(tmp_path):

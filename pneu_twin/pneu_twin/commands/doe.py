@@ -10,7 +10,7 @@ DIR/study.json, DIR/report.md and DIR/main-effects.png; prints the report (or th
 JSON with --json); progress goes to stderr.
 
 Each graph runs composed (its nodes in one process, one executor: `pneu launch
---composed`), forked per trial from a warm worker process per job (no start-up per
+--composed`), forked per trial from one warm worker process (no start-up per
 trial); --processes runs one process per node instead (the same bags).
 Trials run up to --jobs at a time, each graph in its own ROS_DOMAIN_ID.  Rerun with
 the same DIR to resume: a trial whose bag and result match its parameters is not run
@@ -160,9 +160,9 @@ def run(args: argparse.Namespace) -> int:
 
     with WorkerPool(args.jobs, depth=1 if args.no_overlap else PIPELINE_DEPTH) as pool:
         if not (args.processes or args.process_per_trial):
-            # the workers' start-up (seconds) overlaps this process's imports and checks
+            # the worker's start-up (seconds) overlaps this process's imports and checks
             keys = [f'trial-{n}' for n in (trials or range(1, 10))]
-            pool.prestart(min(args.jobs, unfinished(args.out, keys)))
+            pool.prestart(unfinished(args.out, keys))
         _check_params(args)
         return _run(args, trials, pool)
 

@@ -6,10 +6,11 @@ deterministic) run by :func:`pneu_twin.graph_run.run_graph` on its own
 ``ROS_DOMAIN_ID``, claimed by :func:`pneu_twin.domain.claim_domain` for the trial.
 Where it runs:
 
-- composed (default), by a long-lived worker process per job (:mod:`.doe_workers`,
-  :mod:`pneu_twin.graph_worker`) in a child it forks per trial: every node in that
-  child, one executor, its own rclpy context on the trial's domain; the worker's
-  start-up (Python, rclpy, numba) is paid once per job, not per trial;
+- composed (default), by one long-lived worker process with a lane per job
+  (:mod:`.doe_workers`, :mod:`pneu_twin.graph_worker`) in a child it forks per trial:
+  every node in that child, one executor, its own rclpy context on the trial's
+  domain; the worker's start-up (Python, rclpy, numba) is paid once per study, not
+  per trial;
 - ``per_trial_process=True``: composed in a child process of its own per trial
   (the path before issue 12, kept as the benchmark's baseline);
 - ``composed=False``: one process per node, under a child process per trial.
@@ -154,8 +155,8 @@ def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario,
     :param on_progress: called (from worker threads, one at a time) at the start and
         after each trial.
     :param composed: each graph in one process (default), else one process per node.
-    :param pool: the workers composed graphs run in (kept open for the caller's next
-        runs); None: a pool of ``jobs`` workers for these trials, closed at the end.
+    :param pool: the worker composed graphs run in (kept open for the caller's next
+        runs); None: a pool of ``jobs`` lanes for these trials, closed at the end.
     :param per_trial_process: a composed graph in a child process of its own per
         trial instead of a worker (the path before issue 12; the benchmark's baseline).
     :param after_trial: called in the job's thread with each trial that ran and
@@ -221,9 +222,9 @@ def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario,
                 report(finished)
     try:
         if pool is not None and to_run:
-            pool.prestart(min(jobs, len(to_run)))   # their start-ups overlap
-        # a worker takes its next trial while one runs (doe_workers.PIPELINE_DEPTH)
-        threads_n = jobs * (pool.depth if pool is not None else 1)
+            pool.prestart(len(to_run))   # its start-up overlaps what follows
+        # each lane takes its next trial while one runs (doe_workers.PIPELINE_DEPTH)
+        threads_n = pool.slots if pool is not None else jobs
         with ThreadPoolExecutor(max_workers=threads_n, thread_name_prefix='trial') as threads:
             futures = []
             try:

@@ -42,7 +42,7 @@ class StudyConfig:
     :param composed: each graph's nodes in one process (``pneu launch --composed``);
         False: one process per node (``pneu doe --processes``).
     :param per_trial_process: a composed graph in a child process of its own per
-        trial, not in a long-lived worker per job (the path before issue 12, kept as
+        trial, not in the long-lived worker (the path before issue 12, kept as
         the benchmark's baseline).
     """
 
@@ -155,8 +155,8 @@ def run_study(config: StudyConfig, on_progress: Callable[[Progress], None] | Non
     :param plans: the trials to run instead of :func:`plan_l9`'s (tests); each must
         be an L9 trial (``number`` set) for the analysis to use it.
     :param on_stage: told in words what starts next (for the command's stderr).
-    :param pool: the workers of the composed graphs (the caller's, started early and
-        closed by it); None: a pool of ``config.jobs`` for this call.
+    :param pool: the worker of the composed graphs (the caller's, started early and
+        closed by it); None: a pool of ``config.jobs`` lanes for this call.
     """
     from ..model.params import load_params
 
@@ -166,8 +166,8 @@ def run_study(config: StudyConfig, on_progress: Callable[[Progress], None] | Non
             return run_study(config, on_progress, plans, on_stage, own)
     uses_pool = config.composed and not config.per_trial_process
     if uses_pool:
-        # their start-up (seconds) overlaps the planning's imports (pyDOE3: seconds)
-        pool.prestart(min(config.jobs, unfinished(config.out, trial_keys(config, plans))))
+        # its start-up (seconds) overlaps the planning's imports (pyDOE3: seconds)
+        pool.prestart(unfinished(config.out, trial_keys(config, plans)))
     base = load_params(config.params)
     plans = list(plans) if plans is not None else plan_l9(base, config.trials)
     # the workers serve the trials and then the confirmation run

@@ -1,16 +1,17 @@
-"""Long-lived graph workers for the study's trials: one process per job, graph after graph.
+"""A long-lived graph worker for the study's trials: one process for every job, graph after graph.
 
 ROS-free (the graphs run in :mod:`pneu_twin.graph_worker`, a child process under the
-supervisor, :class:`pneu_twin.launcher.Launcher`).  A worker pays Python's, rclpy's
-and the model's start-up once; each trial then costs only its graph (a child forked
-from the warm worker, on the trial's own leased domain, with fresh nodes and its own
-bag).  A worker that dies, hangs past the trial's time limit or is interrupted is
-stopped and dropped; the next trial starts a fresh one.
+supervisor, :class:`pneu_twin.launcher.Launcher`).  The worker pays Python's, rclpy's
+and the model's start-up once (about 2.5 s of CPU; it was once per job); each trial
+then costs only its graph (a child forked from the warm worker, on the trial's own
+leased domain, with fresh nodes and its own bag).  It has one **lane** per job: up to
+that many graphs step at once.  A trial past its time limit has its graph stopped
+alone (the others go on); a worker that dies or is interrupted is stopped and
+dropped, which fails every trial it held, and the next trial starts a fresh one.
 
-Each worker takes up to :data:`PIPELINE_DEPTH` trials at once: the next one's graph
-starts up (gated) while the current one steps, and steps once the current one's
-plant has ended (:mod:`pneu_twin.graph_worker`); one graph steps at a time per worker.
-A worker stopped for one of its trials (a timeout) fails the other one too.
+Each lane takes up to :data:`PIPELINE_DEPTH` trials at once: the next one's graph
+starts up (gated) while the current one steps, and steps once a stepping plant has
+ended (:mod:`pneu_twin.graph_worker`).
 """
 from __future__ import annotations
 
@@ -36,9 +37,12 @@ WORKER_NAME = 'graph-worker'
 READY = 'pneu-graph-worker: ready'
 REPLY = 'pneu-graph-worker: reply '
 POLL_S = 0.2    # how often a waiting trial looks at its cancel flag [s]
-# Trials a worker holds at once: one stepping, the next one starting up behind it.
-# More would only queue: the gated ones wait for the stepping one, one at a time.
+# Trials a lane holds at once: one stepping, the next one starting up behind it.
+# More would only queue: the gated ones wait for a stepping one, one at a time.
 PIPELINE_DEPTH = 2
+# A graph past its time limit is told to stop (SIGINT: a clean stop, its bag closed);
+# if it has not ended this long after [s], the whole worker is stopped.
+STOP_ONE_GRACE_S = 15.0
 CLOSE_WAIT_S = 5.0   # an idle worker told to end (end of its input) has this long [s]
 
 
@@ -67,11 +71,16 @@ def worker_env() -> dict[str, str]:
 
 
 class GraphWorker:
-    """One :mod:`pneu_twin.graph_worker` process and its supervisor."""
+    """One :mod:`pneu_twin.graph_worker` process and its supervisor.
 
-    def __init__(self) -> None:
+    :param lanes: how many of its graphs may step at once (its ``--lanes``).
+    """
+
+    def __init__(self, lanes: int = 1) -> None:
+        self.lanes = lanes
         self._launcher = Launcher(out=None, env=worker_env(), prefix=False, stdin=True)
-        self._launcher.start([ModuleProcess(WORKER_NAME, WORKER_MODULE)])
+        self._launcher.start([ModuleProcess(WORKER_NAME, WORKER_MODULE,
+                                            ('--lanes', str(lanes)))])
         self._process = self._launcher[WORKER_NAME]
         self._seq = 0
         self._send_lock = threading.Lock()   # trials of one worker on two threads
@@ -87,15 +96,17 @@ class GraphWorker:
             timeout_s: float, cancel: threading.Event | None = None) -> WorkerOutcome:
         """Run one graph (a :func:`pneu_twin.graph_run.host_process` description) on
         ``domain_id`` with its output in ``log``; wait for its end, at most ``timeout_s``
-        [s] of wall time (start-up of a fresh worker included) after the worker's
-        graph before it (:data:`PIPELINE_DEPTH`), so ``PIPELINE_DEPTH * timeout_s`` in all.
+        [s] of wall time (start-up of a fresh worker included) after the graph its lane
+        runs before it (:data:`PIPELINE_DEPTH`), so ``PIPELINE_DEPTH * timeout_s`` in all.
 
-        A timeout or an interrupt stops the worker (its graphs stop cleanly first).
+        A timeout stops this graph alone (:meth:`_stop_graph`); an interrupt stops the
+        worker (its graphs stop cleanly first).
         """
         with self._send_lock:
             self._seq += 1
-            marker = f'{REPLY}{{"seq": {self._seq},'
-            request = {'seq': self._seq, 'graph': dict(graph), 'domain_id': domain_id,
+            seq = self._seq
+            marker = f'{REPLY}{{"seq": {seq},'
+            request = {'seq': seq, 'graph': dict(graph), 'domain_id': domain_id,
                        'log': str(log), 'append': append}
             sent = self._process.send(json.dumps(request))
         deadline = time.monotonic() + PIPELINE_DEPTH * timeout_s
@@ -110,11 +121,20 @@ class GraphWorker:
                 self.stop()
                 return WorkerOutcome('interrupted')
             if time.monotonic() > deadline:
-                self.stop()
+                self._stop_graph(seq, marker)
                 return WorkerOutcome('timeout')
         line = next(text for text in reversed(self._process.output().splitlines())
                     if text.startswith(marker))
         return WorkerOutcome('done', int(json.loads(line[len(REPLY):])['status']))
+
+    def _stop_graph(self, seq: int, marker: str) -> None:
+        """Stop request ``seq``'s graph alone (cleanly) and wait for its reply, at most
+        :data:`STOP_ONE_GRACE_S`; then, or if the request cannot be sent, the worker."""
+        with self._send_lock:
+            sent = self._process.send(json.dumps({'stop': seq}))
+        if sent and self._process.wait_for_line(marker, STOP_ONE_GRACE_S):
+            return
+        self.stop()
 
     def _died(self) -> WorkerOutcome:
         self._process.join_output()
@@ -185,29 +205,32 @@ class GraphWorker:
 
 
 class WorkerPool:
-    """``size`` workers for trials, started on demand (or ahead, with
-    :meth:`prestart`) and reused trial after trial, each lent to up to ``depth``
-    trials at once (:data:`PIPELINE_DEPTH`).  Thread-safe."""
+    """The worker for trials, with ``lanes`` graphs stepping at once (the study's
+    jobs), started on demand (or ahead, with :meth:`prestart`) and reused trial after
+    trial, lent to up to ``lanes * depth`` trials at once (:data:`PIPELINE_DEPTH`
+    per lane).  A worker that died is replaced by a fresh one.  Thread-safe."""
 
-    def __init__(self, size: int, depth: int = PIPELINE_DEPTH) -> None:
-        if size < 1:
-            raise ValueError(f'size = {size!r} must be >= 1')
+    def __init__(self, lanes: int, depth: int = PIPELINE_DEPTH) -> None:
+        if lanes < 1:
+            raise ValueError(f'lanes = {lanes!r} must be >= 1')
         if depth < 1:
             raise ValueError(f'depth = {depth!r} must be >= 1')
-        self.size = size
+        self.lanes = lanes
         self.depth = depth
+        self.slots = lanes * depth
         self._idle: queue.SimpleQueue[GraphWorker] = queue.SimpleQueue()   # one per free slot
         self._all: list[GraphWorker] = []
         self._lock = threading.Lock()
         self._closed = False
 
-    def prestart(self, count: int) -> None:
-        """Start ``count`` workers now (at most ``size``), so their start-up overlaps."""
+    def prestart(self, trials: int) -> None:
+        """Start the worker now if there are ``trials`` (> 0) to run and none is
+        running, so its start-up overlaps the caller's."""
         with self._lock:
-            for _ in range(max(0, min(count, self.size) - len(self._all))):
-                worker = GraphWorker()
+            if trials > 0 and not self._all:
+                worker = GraphWorker(self.lanes)
                 self._all.append(worker)
-                for _ in range(self.depth):
+                for _ in range(self.slots):
                     self._idle.put(worker)
 
     @contextmanager
@@ -215,11 +238,11 @@ class WorkerPool:
         """A worker with a free slot (a new one when none has), the slot back to the
         pool afterwards if the worker is still alive."""
         worker = self._take_idle()
-        if worker is None:
-            worker = GraphWorker()
+        if worker is None:     # none started yet, or the last one died
+            worker = GraphWorker(self.lanes)
             with self._lock:
                 self._all.append(worker)
-                for _ in range(self.depth - 1):
+                for _ in range(self.slots - 1):
                     self._idle.put(worker)
         try:
             yield worker

@@ -12,6 +12,11 @@ from pathlib import Path
 from .taguchi_results import ResponseTable, TaguchiAnalysis
 
 
+# room for the y label and tick labels (left), the x labels (bottom), the title and
+# the axes' titles (top) [in]
+MARGINS_IN = {'left': 0.75, 'right': 0.1, 'bottom': 0.5, 'top': 0.75}
+
+
 def _draw_row(axes_row, table: ResponseTable, overall: float, ylabel: str) -> None:
     for column, (axes, name) in enumerate(zip(axes_row, table.factor_names)):
         means = table.level_means[column]
@@ -42,9 +47,17 @@ def plot_main_effects(analysis: TaguchiAnalysis, png_path: str | Path,
 
     factor_count = len(analysis.factor_names)
     row_count = 2 if include_sn else 1
-    figure = Figure(figsize=(2.6 * factor_count, 2.6 * row_count + 0.6), layout='constrained')
+    width_in, height_in = 2.6 * factor_count, 2.6 * row_count + 0.6
+    figure = Figure(figsize=(width_in, height_in))
     FigureCanvasAgg(figure)
     axes = figure.subplots(row_count, factor_count, sharey='row', squeeze=False)
+    # Fixed margins [in], not constrained layout: its measuring pass over every tick
+    # and label took half of the plot's ~2 s (at the end of `pneu doe`, after the trials)
+    figure.subplots_adjust(left=MARGINS_IN['left'] / width_in,
+                           right=1.0 - MARGINS_IN['right'] / width_in,
+                           bottom=MARGINS_IN['bottom'] / height_in,
+                           top=1.0 - MARGINS_IN['top'] / height_in,
+                           wspace=0.08, hspace=0.45)
     overall_mean = sum(analysis.mean_response) / len(analysis.mean_response)
     _draw_row(axes[0], analysis.mean_table, overall_mean,
               f'mean {analysis.response_name} [{analysis.response_unit}]')
