@@ -84,11 +84,12 @@ class TailCheck:
 
 def _chosen_record(records: Mapping[str, np.ndarray],
                    run_ids: Mapping[str, str | None] | None) -> tuple[int | None, str]:
-    """(the record to use or None, why none); module docstring, "Which record"."""
+    """(the record to use, the rule that chose it) or (None, why none); module docstring,
+    "Which record"."""
     stamps = np.asarray(records['stamp_ns'])
     ids = {run_ids[axis] for axis in AXES} if run_ids else set()
     if 'run_id' not in records or not all(ids) or not ids:
-        return int(np.argmax(stamps)), ''
+        return int(np.argmax(stamps)), 'the latest'
     if len(ids) > 1:
         return None, (f'tail not verifiable: A\'s last state is of plant run {run_ids["a"]}, '
                       f'B\'s of run {run_ids["b"]}')
@@ -99,7 +100,7 @@ def _chosen_record(records: Mapping[str, np.ndarray],
         return None, (f'tail not verifiable: no end-of-run record of plant run {run}, '
                       f'the run of the last states (the bag\'s {len(stamps)} are of run '
                       f'{theirs})')
-    return int(mine[np.argmax(stamps[mine])]), ''
+    return int(mine[np.argmax(stamps[mine])]), 'the latest of this run'
 
 
 def check_tail(records: Mapping[str, np.ndarray], recorded: Mapping[str, tuple[int, float | None]],
@@ -123,12 +124,11 @@ def check_tail(records: Mapping[str, np.ndarray], recorded: Mapping[str, tuple[i
         return TailCheck(NOT_VERIFIABLE, 'tail not verifiable: no end-of-run record (a run '
                          'killed, an old bag, or a plant that does not publish one, like a '
                          'real rig)', recorded=counts)
-    k, why_none = _chosen_record(records, run_ids)
+    k, rule = _chosen_record(records, run_ids)
     if k is None:
-        return TailCheck(NOT_VERIFIABLE, why_none, recorded=counts)
-    several = (f' [{len(stamps)} end-of-run records in the bag: '
-               f'{"the latest of this run" if "run_id" in records and run_ids else "the latest"}'
-               ' is used]' if len(stamps) > 1 else '')
+        return TailCheck(NOT_VERIFIABLE, rule, recorded=counts)
+    several = (f' [{len(stamps)} end-of-run records in the bag: {rule} is used]'
+               if len(stamps) > 1 else '')
     period_s = float(records['period'][k])
     ended = ENDED.get(int(records['ended'][k]), f'ended code {int(records["ended"][k])}')
     published = {axis: int(records[f'states_{axis}'][k]) for axis in AXES}

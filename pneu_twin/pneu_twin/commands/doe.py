@@ -99,7 +99,7 @@ def _check_options(args: argparse.Namespace) -> None:
 
 def _check_params(args: argparse.Namespace) -> None:
     """The base parameters and every L9 trial's reach of the setpoint (imports the
-    model and pyDOE3: seconds)."""
+    model's parameters and the size tables: about 0.5 s)."""
     from pneu_twin.model.params import ParameterError, load_params
     from pneu_twin.study.sizes import l9_param_sets
 
