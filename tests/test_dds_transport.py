@@ -64,6 +64,8 @@ def test_the_profile_is_udp_only_on_localhost():
     root = ET.parse(UDP_LOCALHOST_PROFILE).getroot()
     kinds = [t.text for t in root.iterfind('.//d:transport_descriptor/d:type', ns)]
     assert kinds == ['UDPv4']
+    allowed = [a.text for a in root.iterfind('.//d:interfaceWhiteList/d:address', ns)]
+    assert allowed == ['127.0.0.1']
     participant = root.find('.//d:participant', ns)
     assert participant.get('is_default_profile') == 'true'
     assert participant.find('.//d:useBuiltinTransports', ns).text == 'false'

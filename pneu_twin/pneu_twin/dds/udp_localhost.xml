@@ -15,6 +15,12 @@
                 <transport_id>pneu_udpv4</transport_id>
                 <type>UDPv4</type>
                 <maxInitialPeersRange>32</maxInitialPeersRange>
+                <!-- loopback only: no socket on another interface, so nothing of the
+                     twin's traffic can leave this machine (the rmw's LOCALHOST keeps
+                     discovery here but binds its UDP sockets on every interface) -->
+                <interfaceWhiteList>
+                    <address>127.0.0.1</address>
+                </interfaceWhiteList>
             </transport_descriptor>
         </transport_descriptors>
         <participant profile_name="pneu_udp_localhost" is_default_profile="true">
