@@ -62,6 +62,8 @@ REPLY = 'pneu-graph-worker: reply '
 STOP_EXIT = {signal.SIGINT: 130, signal.SIGTERM: 130, signal.SIGHUP: 129}
 STEPPED = b'S'   # child -> worker: my plant has ended, the next graph may step
 GO = b'G'        # worker -> gated child: step now
+# the first line of a gated child's log
+GATED_LINE = '[graph-worker] gated: the plant steps once a lane is free'
 
 
 class _Stops:
@@ -72,6 +74,10 @@ class _Stops:
 
     def __init__(self) -> None:
         self.children: set[int] = set()
+        # children sent their stop alone ({"stop": n}): the next stop signal of this
+        # process is not passed on to them, as it would be their second ("stop now" to
+        # their recorders: no drain); a later one is
+        self.stopped_alone: set[int] = set()
         self.seen: int | None = None
         for signum in STOP_EXIT:
             signal.signal(signum, self._handle)
@@ -81,7 +87,10 @@ class _Stops:
         if not self.children:
             raise SystemExit(self.seen)
         for pid in list(self.children):
-            self.forward(pid, signum)
+            if pid in self.stopped_alone:
+                self.stopped_alone.discard(pid)
+            else:
+                self.forward(pid, signum)
 
     @staticmethod
     def forward(pid: int, signum: int) -> None:
@@ -101,6 +110,7 @@ class _Child:
     status_fd: int
     go_fd: int | None
     stepped: bool = False
+    stopping: bool = False    # sent its stop alone ({"stop": n}): holds no lane
 
 
 class _Gate:
@@ -199,6 +209,8 @@ def _child(request: dict, stops: _Stops, status_fd: int, go_fd: int | None,
         os.dup2(log, 2)
         os.close(log)
         os.environ['ROS_DOMAIN_ID'] = str(int(request['domain_id']))
+        if go_fd is not None:
+            print(GATED_LINE, flush=True)
         from pneu_twin.graph_run import main
         if request['graph'].get('composed'):
             status = main([json.dumps(request['graph'])],
@@ -223,13 +235,26 @@ def _child(request: dict, stops: _Stops, status_fd: int, go_fd: int | None,
 
 
 def _stepping(children: list[_Child]) -> int:
-    """How many children's plants step (their gates open, their plants not ended)."""
-    return sum(1 for child in children if child.go_fd is None and not child.stepped)
+    """How many children's plants step (their gates open, their plants not ended, not
+    stopped alone)."""
+    return sum(1 for child in children
+               if child.go_fd is None and not child.stepped and not child.stopping)
+
+
+def _waiting(children: list[_Child]) -> bool:
+    """Some child waits at its gate (and has not been stopped)."""
+    return any(child.go_fd is not None and not child.stopping for child in children)
+
+
+def must_wait(children: list[_Child], lanes: int) -> bool:
+    """A new request's child is gated: ``lanes`` plants step, or an older child waits at
+    its gate (first come first: the new one must not take the lane it is waiting for)."""
+    return _stepping(children) >= lanes or _waiting(children)
 
 
 def start_child(request: dict, stops: _Stops, children: list[_Child], lanes: int) -> _Child:
-    """Fork the child for ``request``: gated while ``lanes`` other children's plants step."""
-    gated = _stepping(children) >= lanes
+    """Fork the child for ``request``: gated if it :func:`must_wait`."""
+    gated = must_wait(children, lanes)
     status_r, status_w = os.pipe()
     go_r, go_w = os.pipe() if gated else (None, None)
     inherited = [status_r] + ([go_w] if gated else []) + [
@@ -260,7 +285,7 @@ def _open_gates(children: list[_Child], lanes: int) -> None:
     for child in children:
         if free <= 0:
             return
-        if child.go_fd is not None:
+        if child.go_fd is not None and not child.stopping:
             try:
                 os.write(child.go_fd, GO)
             except OSError:      # it has ended already (stopped): its reply follows
@@ -278,15 +303,20 @@ def _reap(child: _Child, stops: _Stops) -> None:
         child.go_fd = None
     _pid, code = os.waitpid(child.pid, 0)
     stops.children.discard(child.pid)
+    stops.stopped_alone.discard(child.pid)
     status = os.waitstatus_to_exitcode(code) if os.WIFEXITED(code) else 128 + os.WTERMSIG(code)
     print(REPLY + json.dumps({'seq': child.seq, 'status': status}), flush=True)
 
 
 def _stop_one(request: dict, stops: _Stops, children: list[_Child]) -> None:
-    """``{"stop": n}``: SIGINT to request ``n``'s child (its graph stops cleanly); one
-    that has ended already has its reply sent or coming."""
+    """``{"stop": n}``: SIGINT to request ``n``'s child (its graph stops cleanly), once;
+    one that has ended already has its reply sent or coming, and while this process
+    stops (``stops.seen``) every child has had its signal already.  A gated child
+    stopped so never gets its gate and frees its place in the queue."""
     for child in children:
-        if child.seq == int(request['stop']):
+        if child.seq == int(request['stop']) and not child.stopping and stops.seen is None:
+            child.stopping = True
+            stops.stopped_alone.add(child.pid)
             stops.forward(child.pid, signal.SIGINT)
 
 

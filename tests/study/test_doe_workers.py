@@ -19,6 +19,7 @@ import pytest
 
 from pneu_control.contract import RUN_END_TOPIC, STATE_A_TOPIC
 from pneu_twin.bag import read_run
+from pneu_twin.graph_worker import GATED_LINE
 from pneu_twin.model.closed_loop import StepScenario
 from pneu_twin.model.params import load_params
 from pneu_twin.study import doe_runner
@@ -71,7 +72,7 @@ def _state_publish_span_ns(bag) -> tuple[int, int]:
 def test_workers_record_the_bags_a_process_per_trial_records(tmp_path):
     """Three trials on two lanes of one worker, the first against a fresh child
     process: every state of every sample identical; the one worker process ran all
-    three, two of them stepping at once."""
+    three, two of them at once (ungated) and the third gated until a plant ended."""
     plans = plan_l9(load_params('paper'), (2, 3, 4))
     for side in ('workers', 'child'):
         (tmp_path / side).mkdir()
@@ -80,12 +81,16 @@ def test_workers_record_the_bags_a_process_per_trial_records(tmp_path):
         (worker,) = pool._all
         new = run_trials(tmp_path / 'workers', plans, SCENARIO, jobs=2, pool=pool)
         assert pool._all == [worker] and worker.alive     # the same process ran all
-    # two lanes: two plants stepped at the same time (the second's first state came
-    # before the first's last), and the third waited at its gate until one had ended
-    first, second, third = sorted(_state_publish_span_ns(tmp_path / 'workers' / f'{plan.key}.mcap')
-                                  for plan in plans)
-    assert second[0] < first[1], (first, second)
-    assert third[0] > min(first[1], second[1]), (first, second, third)
+    # two lanes: the three requests came together (the worker warm-up queued them), two
+    # children stepped at once and one was gated (one lane: two would be) ...
+    gated = [plan.key for plan in plans
+             if GATED_LINE in (tmp_path / 'workers' / f'{plan.key}.log').read_text()]
+    assert len(gated) == 1, gated
+    # ... and its plant stepped only after one of the others had ended
+    spans = {plan.key: _state_publish_span_ns(tmp_path / 'workers' / f'{plan.key}.mcap')
+             for plan in plans}
+    first_state_ns = spans.pop(gated[0])[0]
+    assert first_state_ns > min(last for _, last in spans.values()), (gated, spans)
     # one trial is enough for the old path (a fresh process costs seconds of start-up)
     old = run_trials(tmp_path / 'child', plans[:1], SCENARIO, per_trial_process=True)
     assert all(r.ok for r in new + old), [r.error for r in new + old]
@@ -121,40 +126,48 @@ def test_a_cancelled_trial_stops_cleanly_and_leaves_a_complete_bag(tmp_path):
 
 
 def test_a_trial_past_its_time_limit_is_stopped_alone(tmp_path, monkeypatch):
-    """Two lanes: a 60 s trial allowed a few seconds of wall time is stopped cleanly
-    (its bag closed with part of the run) while the other lane's trial runs to its
-    end; the worker is not stopped, and runs the next trial."""
-    long_plan, short_plan, next_plan = plan_l9(load_params('paper'), (1, 2, 3))
-    long_run = StepScenario(0.1, 60.0)
+    """Two lanes, two 600 s trials: the one allowed a few seconds of wall time is
+    stopped cleanly (its bag closed with part of the run) while the other steps on;
+    the worker is not stopped: the freed lane runs a third trial to its end meanwhile.
+    (600 s of sim time: no trial can end by itself in the test.)"""
+    limited_plan, other_plan, next_plan = plan_l9(load_params('paper'), (1, 2, 3))
+    limited, other = StepScenario(0.1, 600.0), StepScenario(0.1, 600.0)
     limit_s = 5.0    # a worker's graph gets PIPELINE_DEPTH times this (10 s) to end
     usual = doe_runner.trial_timeout_s
     monkeypatch.setattr(doe_runner, 'trial_timeout_s',
-                        lambda scenario: limit_s if scenario is long_run else usual(scenario))
+                        lambda scenario: limit_s if scenario is limited else usual(scenario))
     results = {}
+    cancel = threading.Event()     # ends the other trial at the test's end
 
-    def run(plan, scenario) -> None:
-        results[plan.key] = run_trial(tmp_path, plan, scenario, pool=pool)
+    def run(plan, scenario, cancel=None) -> None:
+        results[plan.key] = run_trial(tmp_path, plan, scenario, cancel=cancel, pool=pool)
 
     with WorkerPool(2) as pool:
         pool.prestart(2)
         (worker,) = pool._all
         _wait_for(lambda: worker.ready, 120, 'the worker to warm up')   # steps in time
-        threads = [threading.Thread(target=run, args=args)
-                   for args in ((long_plan, long_run), (short_plan, SCENARIO))]
-        for thread in threads:
+        runs = [threading.Thread(target=run, args=(limited_plan, limited)),
+                threading.Thread(target=run, args=(other_plan, other, cancel))]
+        for thread in runs:
             thread.start()
-        for thread in threads:
-            thread.join()
-        assert pool._all == [worker] and worker.alive     # not stopped for the timeout
-        after = run_trial(tmp_path, next_plan, SCENARIO, pool=pool)
-        assert pool._all == [worker]
-    stopped, finished = results[long_plan.key], results[short_plan.key]
+        runs[0].join()                                    # the limited one, stopped
+        assert pool._all == [worker] and worker.usable    # the worker was not stopped
+        after = run_trial(tmp_path, next_plan, SCENARIO, pool=pool)   # on the freed lane
+        assert pool._all == [worker] and runs[1].is_alive()          # the other steps on
+        cancel.set()
+        runs[1].join()
+    stopped = results[limited_plan.key]
     assert not stopped.ok and f'no end after {limit_s:.0f} s' in stopped.error, stopped.error
-    run_a = read_run(tmp_path / f'{long_plan.key}.mcap')   # closed with its footer
-    assert 0 < len(run_a.a.t_s) < long_run.samples
-    assert '[recorder] wrote' in (tmp_path / f'{long_plan.key}.log').read_text()
-    for result in (finished, after):
-        assert result.ok and result.samples == SCENARIO.samples, result.error
+    bags = {plan.key: tmp_path / f'{plan.key}.mcap' for plan in (limited_plan, other_plan)}
+    stopped_run = read_run(bags[limited_plan.key])        # closed with its footer
+    assert 0 < len(stopped_run.a.t_s) < limited.samples
+    assert '[recorder] wrote' in (tmp_path / f'{limited_plan.key}.log').read_text()
+    assert after.ok and after.samples == SCENARIO.samples, after.error
+    # the other trial stepped on after the limited one's stop, until its cancel
+    assert results[other_plan.key].error == 'interrupted'
+    stopped_last_ns = _state_publish_span_ns(bags[limited_plan.key])[1]
+    other_last_ns = _state_publish_span_ns(bags[other_plan.key])[1]
+    assert other_last_ns > stopped_last_ns + 1e9, (stopped_last_ns, other_last_ns)
 
 
 def test_a_worker_killed_mid_trial_fails_that_trial_and_the_next_runs(tmp_path):

@@ -9,7 +9,7 @@ import os
 
 import pytest
 
-from pneu_twin.graph_worker import GO, _Child, _open_gates, _stepping, parse_lanes
+from pneu_twin.graph_worker import GO, _Child, _open_gates, _stepping, must_wait, parse_lanes
 
 
 def _child(seq: int, gated: bool, stepped: bool = False) -> tuple[_Child, int | None]:
@@ -57,6 +57,38 @@ def test_an_ended_plant_frees_its_lane_for_the_next_gate():
     first.stepped = True                     # the first plant ended (STEPPED)
     _open_gates(children, 1)
     assert second.go_fd is None and _opened(second_gate)
+
+
+def test_a_new_request_waits_behind_a_gated_one_even_with_a_lane_free():
+    """First come first: a STEPPED and a new request in the same select() round must not
+    let the new one take the lane the older gated child waits for."""
+    ended, _ = _child(1, gated=False, stepped=True)
+    waiting, gate = _child(2, gated=True)
+    children = [ended, waiting]
+    assert _stepping(children) == 0
+    assert must_wait(children, 1)            # the lane is free, but 2 came first
+    assert must_wait(children, 2)
+    _open_gates(children, 1)                 # what the round ends with: 2 steps
+    assert _opened(gate) and not must_wait(children, 2) and must_wait(children, 1)
+
+
+def test_a_child_stopped_alone_holds_no_lane_and_never_gets_its_gate():
+    """{"stop": n}: a stopped stepping child frees its lane at once; a stopped gated one
+    leaves the queue (it is ending: it must not be counted as stepping)."""
+    stopped_running, _ = _child(1, gated=False)
+    stopped_running.stopping = True
+    stopped_gated, stopped_gate = _child(2, gated=True)
+    stopped_gated.stopping = True
+    live_gated, live_gate = _child(3, gated=True)
+    children = [stopped_running, stopped_gated, live_gated]
+    assert _stepping(children) == 0
+    _open_gates(children, 1)
+    assert live_gated.go_fd is None and _opened(live_gate)       # the live one steps
+    assert stopped_gated.go_fd is not None                      # no GO for the stopped one
+    assert not must_wait(children[:2], 1)    # a stopped gated child blocks no new request
+    os.close(stopped_gated.go_fd)
+    assert os.read(stopped_gate, 8) == b''   # closed at its reaping, never opened
+    os.close(stopped_gate)
 
 
 @pytest.mark.parametrize('argv, lanes', [([], 1), (['--lanes', '2'], 2), (['--lanes', '9'], 9)])

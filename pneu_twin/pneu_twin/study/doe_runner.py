@@ -77,7 +77,7 @@ def run_trial(folder: Path, plan: TrialPlan, scenario: StepScenario,
     :param composed: the graph's nodes in one process (else one process per node);
         the bag is the same either way, so a finished trial resumes in both.
     :param cancel: once set, a running graph is stopped and the trial fails.
-    :param pool: the workers a composed graph runs in; None: a child process for the
+    :param pool: the worker a composed graph runs in; None: a child process for the
         trial (the graph composed in it, or a process per node under it).
     """
     finished = load_finished(folder, plan, scenario)
@@ -180,7 +180,7 @@ def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario,
             left = 0.0
         elif ran_wall:
             # Remaining trials at the rate so far (a trial's own wall time includes the
-            # wait behind its worker's previous one: doe_workers.PIPELINE_DEPTH).
+            # wait behind its lane's previous one: doe_workers.PIPELINE_DEPTH).
             left = (len(plans) - done) * (time.monotonic() - start) / len(ran_wall)
         elif last is not None and last.resumed:
             left = None   # nothing ran yet: no rate to extrapolate

@@ -170,7 +170,7 @@ def run_study(config: StudyConfig, on_progress: Callable[[Progress], None] | Non
         pool.prestart(unfinished(config.out, trial_keys(config, plans)))
     base = load_params(config.params)
     plans = list(plans) if plans is not None else plan_l9(base, config.trials)
-    # the workers serve the trials and then the confirmation run
+    # the worker serves the trials and then the confirmation run
     return _run_study(config, base, plans, on_progress, on_stage, pool if uses_pool else None)
 
 

@@ -83,7 +83,7 @@ class GraphWorker:
                                             ('--lanes', str(lanes)))])
         self._process = self._launcher[WORKER_NAME]
         self._seq = 0
-        self._send_lock = threading.Lock()   # trials of one worker on two threads
+        self._send_lock = threading.Lock()   # its trials' threads (one per slot)
         self._stop_lock = threading.Lock()
         self._stopped = False
         self._interrupted = False
@@ -91,6 +91,12 @@ class GraphWorker:
     @property
     def alive(self) -> bool:
         return self._process.returncode is None
+
+    @property
+    def usable(self) -> bool:
+        """Alive and not told to stop: it may take another trial (a stopping worker
+        answers every new request with its stop status at once)."""
+        return self.alive and not (self._stopped or self._interrupted)
 
     def run(self, graph: Mapping[str, Any], domain_id: int, log: Path, append: bool,
             timeout_s: float, cancel: threading.Event | None = None) -> WorkerOutcome:
@@ -129,7 +135,11 @@ class GraphWorker:
 
     def _stop_graph(self, seq: int, marker: str) -> None:
         """Stop request ``seq``'s graph alone (cleanly) and wait for its reply, at most
-        :data:`STOP_ONE_GRACE_S`; then, or if the request cannot be sent, the worker."""
+        :data:`STOP_ONE_GRACE_S`; then, or if the request cannot be sent, the worker.
+        A worker already stopping has sent every graph its stop: nothing more (a second
+        SIGINT would mean "stop now" to that graph's recorder)."""
+        if self._stopped or self._interrupted:
+            return
         with self._send_lock:
             sent = self._process.send(json.dumps({'stop': seq}))
         if sent and self._process.wait_for_line(marker, STOP_ONE_GRACE_S):
@@ -145,7 +155,7 @@ class GraphWorker:
     def stop(self, grace_s: float = 15.0) -> None:
         """End the worker: its graphs stop cleanly (SIGINT), an idle worker exits.
 
-        Once: both trials of a worker may ask (a cancel), and a second SIGINT, passed on
+        Once: several trials of a worker may ask (a cancel), and a second SIGINT, passed on
         to the graphs, would mean "stop now" to their recorders (no drain: a bag
         without its last states and run-end record).  A second caller waits for the
         first one's stop."""
@@ -236,40 +246,49 @@ class WorkerPool:
     @contextmanager
     def worker(self) -> Iterator[GraphWorker]:
         """A worker with a free slot (a new one when none has), the slot back to the
-        pool afterwards if the worker is still alive."""
-        worker = self._take_idle()
-        if worker is None:     # none started yet, or the last one died
-            worker = GraphWorker(self.lanes)
-            with self._lock:
+        pool afterwards if the worker is still usable.  One new worker however many
+        trials find the last one dead at once: the look and the start are one step
+        under the lock.  Workers are stopped outside it (that can take seconds)."""
+        stale: list[GraphWorker] = []
+        with self._lock:
+            worker = self._take_usable(stale)
+            if worker is None:     # none started yet, or the last one died or stops
+                worker = GraphWorker(self.lanes)
                 self._all.append(worker)
                 for _ in range(self.slots - 1):
                     self._idle.put(worker)
+        for old in stale:
+            old.stop()
         try:
             yield worker
         finally:
             with self._lock:
-                if worker.alive and not self._closed:
+                keep = worker.usable and not self._closed
+                if keep:
                     self._idle.put(worker)
                 else:
-                    self._drop(worker)
+                    self._forget(worker)
+            if not keep:
+                worker.stop()
 
-    def _drop(self, worker: GraphWorker) -> None:
-        """Forget a dead (or unwanted) worker, whose other slots may still be queued."""
+    def _forget(self, worker: GraphWorker) -> None:
+        """(Under the lock.) Drop a dead, stopping or unwanted worker from the pool; its
+        other slots may still be queued, and are dropped as they are taken."""
         if worker in self._all:
             self._all.remove(worker)
-        worker.stop()
 
-    def _take_idle(self) -> GraphWorker | None:
-        """An idle worker that is still alive (dead ones are dropped), or None."""
+    def _take_usable(self, stale: list[GraphWorker]) -> GraphWorker | None:
+        """(Under the lock.) A queued slot of a usable worker, or None; the slots of
+        others are dropped and their workers added to ``stale`` (to be stopped)."""
         while True:
             try:
                 worker = self._idle.get_nowait()
             except queue.Empty:
                 return None
-            if worker.alive:
+            if worker.usable:
                 return worker
-            with self._lock:
-                self._drop(worker)
+            self._forget(worker)
+            stale.append(worker)
 
     def interrupt(self) -> None:
         """Stop every worker's graphs now (:meth:`GraphWorker.interrupt`), not waiting."""
