@@ -312,12 +312,18 @@ def _stop_one(request: dict, stops: _Stops, children: list[_Child]) -> None:
     """``{"stop": n}``: SIGINT to request ``n``'s child (its graph stops cleanly), once;
     one that has ended already has its reply sent or coming, and while this process
     stops (``stops.seen``) every child has had its signal already.  A gated child
-    stopped so never gets its gate and frees its place in the queue."""
-    for child in children:
-        if child.seq == int(request['stop']) and not child.stopping and stops.seen is None:
-            child.stopping = True
-            stops.stopped_alone.add(child.pid)
-            stops.forward(child.pid, signal.SIGINT)
+    stopped so never gets its gate and frees its place in the queue.  The stop signals
+    are blocked meanwhile: one handled between the look at ``stops.seen`` and the
+    SIGINT would make this the child's second."""
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_EXIT)
+    try:
+        for child in children:
+            if child.seq == int(request['stop']) and not child.stopping and stops.seen is None:
+                child.stopping = True
+                stops.stopped_alone.add(child.pid)
+                stops.forward(child.pid, signal.SIGINT)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def serve(stops: _Stops, lanes: int = 1) -> int:
