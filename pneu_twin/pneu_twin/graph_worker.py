@@ -28,9 +28,10 @@ The protocol, one JSON object per line:
   while its current one runs): up to ``--lanes`` graphs step at a time; a request
   beyond them is forked at once and **gated**: its child creates its nodes (so their
   discovery and the plant's 1 s discovery settle run meanwhile) and spins them without
-  the plant and its setpoint-free start, until this process opens its gate (:data:`GO`
-  on a pipe) when a stepping child says its plant has ended (:data:`STEPPED` on its
-  status pipe); gates open in the order the requests came.  So the next trial's
+  the plant and its setpoint-free start, until this process opens its gate (``GO`` on
+  a pipe) when a stepping child says its plant has ended (``STEPPED`` on its status
+  pipe); gates open in the order the requests came (the rule:
+  :mod:`pneu_twin.graph_lanes`).  So the next trial's
   start-up (about 1.5 s) overlaps a running one, and that one's wind-down (flush,
   drain, bag close, exit) overlaps the next one's stepping.  A child's exit is seen
   as the end of its status pipe.
@@ -55,15 +56,14 @@ import os
 import select
 import signal
 import sys
-from dataclasses import dataclass
+
+from pneu_twin.graph_lanes import (GATED_LINE, STEPPED, Child, Gate, must_wait, open_gates,
+                                   parse_lanes)
+from pneu_twin.graph_warm_up import warm_up
 
 READY = 'pneu-graph-worker: ready'
 REPLY = 'pneu-graph-worker: reply '
 STOP_EXIT = {signal.SIGINT: 130, signal.SIGTERM: 130, signal.SIGHUP: 129}
-STEPPED = b'S'   # child -> worker: my plant has ended, the next graph may step
-GO = b'G'        # worker -> gated child: step now
-# the first line of a gated child's log
-GATED_LINE = '[graph-worker] gated: the plant steps once a lane is free'
 
 
 class _Stops:
@@ -98,72 +98,6 @@ class _Stops:
             os.kill(pid, signum)
         except ProcessLookupError:
             pass
-
-
-@dataclass
-class _Child:
-    """A forked graph: its request's seq, its status pipe (read end) and, while it is
-    gated, the write end of its gate."""
-
-    pid: int
-    seq: int
-    status_fd: int
-    go_fd: int | None
-    stepped: bool = False
-    stopping: bool = False    # sent its stop alone ({"stop": n}): holds no lane
-
-
-class _Gate:
-    """A gated child's start (``done()``): the worker wrote :data:`GO`, or died (the
-    end of the pipe; the parent-death signal then stops this child)."""
-
-    def __init__(self, fd: int) -> None:
-        self._fd = fd
-        self._open = False
-
-    def done(self) -> bool:
-        if not self._open and select.select([self._fd], [], [], 0)[0]:
-            os.read(self._fd, 1)
-            self._open = True
-        return self._open
-
-
-def warm_up() -> None:
-    """Import what every graph needs (rclpy, the nodes, the bag writer) and load the
-    compiled model kernel (numba), once for every trial this worker runs."""
-    import pneu_twin.composed             # noqa: F401  rclpy, the executors
-    import pneu_twin.graph_run            # noqa: F401
-    import pneu_twin.plant_node           # noqa: F401
-    import pneu_twin.recorder_node        # noqa: F401  the bag writer
-    import pneu_control.controller_node   # noqa: F401
-    import pneu_control.splitter_node     # noqa: F401
-    from pneu_control.logic import VALVE_CENTRE_V
-    from pneu_twin.model.params import load_params
-    from pneu_twin.model.plant import Plant
-
-    Plant(load_params('paper')).step(VALVE_CENTRE_V, VALVE_CENTRE_V)
-    _load_type_supports()
-
-
-def _load_type_supports() -> None:
-    """Load the C type support of every message and service a graph's nodes use:
-    ours, /clock's and those of each node's own parameter services, type description
-    service, /rosout and /parameter_events.  rclpy loads each one at its first
-    publisher, subscription or service, which made the first node of every forked
-    child cost about 0.4 s of CPU; loaded here (libraries only: no context, no DDS
-    participant) they are the children's for free."""
-    from pneu_interfaces.msg import CylinderState, RunEnd, Setpoint, ValveCommand
-    from rcl_interfaces.msg import Log, ParameterEvent
-    from rcl_interfaces.srv import (DescribeParameters, GetParameters, GetParameterTypes,
-                                    ListParameters, SetParameters, SetParametersAtomically)
-    from rclpy.type_support import check_for_type_support
-    from rosgraph_msgs.msg import Clock
-    from type_description_interfaces.srv import GetTypeDescription
-
-    for kind in (CylinderState, RunEnd, Setpoint, ValveCommand, Clock, Log, ParameterEvent,
-                 DescribeParameters, GetParameters, GetParameterTypes, ListParameters,
-                 SetParameters, SetParametersAtomically, GetTypeDescription):
-        check_for_type_support(kind)
 
 
 def _stepped(fd: int) -> None:
@@ -214,7 +148,7 @@ def _child(request: dict, stops: _Stops, status_fd: int, go_fd: int | None,
         from pneu_twin.graph_run import main
         if request['graph'].get('composed'):
             status = main([json.dumps(request['graph'])],
-                          gate=None if go_fd is None else _Gate(go_fd),
+                          gate=None if go_fd is None else Gate(go_fd),
                           on_stepped=lambda: _stepped(status_fd))
         else:   # a process per node: the whole graph waits for its gate, then runs
             if go_fd is not None:
@@ -234,25 +168,7 @@ def _child(request: dict, stops: _Stops, status_fd: int, go_fd: int | None,
             os._exit(status)         # not the worker's exit handlers: they are not ours
 
 
-def _stepping(children: list[_Child]) -> int:
-    """How many children's plants step (their gates open, their plants not ended, not
-    stopped alone)."""
-    return sum(1 for child in children
-               if child.go_fd is None and not child.stepped and not child.stopping)
-
-
-def _waiting(children: list[_Child]) -> bool:
-    """Some child waits at its gate (and has not been stopped)."""
-    return any(child.go_fd is not None and not child.stopping for child in children)
-
-
-def must_wait(children: list[_Child], lanes: int) -> bool:
-    """A new request's child is gated: ``lanes`` plants step, or an older child waits at
-    its gate (first come first: the new one must not take the lane it is waiting for)."""
-    return _stepping(children) >= lanes or _waiting(children)
-
-
-def start_child(request: dict, stops: _Stops, children: list[_Child], lanes: int) -> _Child:
+def start_child(request: dict, stops: _Stops, children: list[Child], lanes: int) -> Child:
     """Fork the child for ``request``: gated if it :func:`must_wait`."""
     gated = must_wait(children, lanes)
     status_r, status_w = os.pipe()
@@ -276,26 +192,10 @@ def start_child(request: dict, stops: _Stops, children: list[_Child], lanes: int
     os.close(status_w)
     if go_r is not None:
         os.close(go_r)
-    return _Child(pid, int(request['seq']), status_r, go_w)
+    return Child(pid, int(request['seq']), status_r, go_w)
 
 
-def _open_gates(children: list[_Child], lanes: int) -> None:
-    """Start gated children, first come first, while fewer than ``lanes`` plants step."""
-    free = lanes - _stepping(children)
-    for child in children:
-        if free <= 0:
-            return
-        if child.go_fd is not None and not child.stopping:
-            try:
-                os.write(child.go_fd, GO)
-            except OSError:      # it has ended already (stopped): its reply follows
-                pass
-            os.close(child.go_fd)
-            child.go_fd = None
-            free -= 1
-
-
-def _reap(child: _Child, stops: _Stops) -> None:
+def _reap(child: Child, stops: _Stops) -> None:
     """The child has exited (its status pipe ended): its reply."""
     os.close(child.status_fd)
     if child.go_fd is not None:
@@ -308,7 +208,7 @@ def _reap(child: _Child, stops: _Stops) -> None:
     print(REPLY + json.dumps({'seq': child.seq, 'status': status}), flush=True)
 
 
-def _stop_one(request: dict, stops: _Stops, children: list[_Child]) -> None:
+def _stop_one(request: dict, stops: _Stops, children: list[Child]) -> None:
     """``{"stop": n}``: SIGINT to request ``n``'s child (its graph stops cleanly), once;
     one that has ended already has its reply sent or coming, and while this process
     stops (``stops.seen``) every child has had its signal already.  A gated child
@@ -330,7 +230,7 @@ def serve(stops: _Stops, lanes: int = 1) -> int:
     """Take requests from stdin and run their graphs, up to ``lanes`` stepping at once,
     until the end of stdin (0) or a stop signal (its status, once every child has ended
     and been answered)."""
-    children: list[_Child] = []
+    children: list[Child] = []
     stdin_fd = sys.stdin.fileno()
     reading, pending = True, b''
     while reading or children:
@@ -356,26 +256,10 @@ def serve(stops: _Stops, lanes: int = 1) -> int:
             else:
                 _reap(child, stops)
                 children.remove(child)
-        _open_gates(children, lanes)
+        open_gates(children, lanes)
         if stops.seen is not None and not children:
             return stops.seen
     return 0
-
-
-def parse_lanes(argv: list[str]) -> int:
-    """``--lanes N`` (default 1): how many graphs may step at once.
-
-    :raises SystemExit: another argument, or N not an integer >= 1 (status 2).
-    """
-    import argparse
-
-    parser = argparse.ArgumentParser(prog='python -m pneu_twin.graph_worker')
-    parser.add_argument('--lanes', type=int, default=1, metavar='N',
-                        help='graphs stepping at once, >= 1 (default 1)')
-    lanes = parser.parse_args(argv).lanes
-    if lanes < 1:
-        parser.error(f'--lanes {lanes} is outside the allowed range [1, inf)')
-    return lanes
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -19,13 +19,13 @@ import pytest
 
 from pneu_control.contract import RUN_END_TOPIC, STATE_A_TOPIC
 from pneu_twin.bag import read_run
-from pneu_twin.graph_worker import GATED_LINE
+from pneu_twin.graph_lanes import GATED_LINE
 from pneu_twin.model.closed_loop import StepScenario
 from pneu_twin.model.params import load_params
 from pneu_twin.study import doe_runner
 from pneu_twin.study.doe_runner import run_trial, run_trials
 from pneu_twin.study.doe_study import plan_l9
-from pneu_twin.study.doe_workers import WorkerPool
+from pneu_twin.study.doe_worker_pool import WorkerPool
 
 pytestmark = pytest.mark.ros
 

@@ -32,7 +32,7 @@ from pneu_twin.cpus import available_cpus
 MAX_JOBS = 9    # the L9's trials: more jobs than trials would only idle
 
 if TYPE_CHECKING:
-    from pneu_twin.study.doe_workers import WorkerPool
+    from pneu_twin.study.doe_worker_pool import WorkerPool
 
 DEFAULT_OUT = Path('study')
 
@@ -156,7 +156,8 @@ def run(args: argparse.Namespace) -> int:
     _check_options(args)
     trials = _trial_numbers(args.trials)
     from pneu_twin.study.doe_trials import unfinished
-    from pneu_twin.study.doe_workers import PIPELINE_DEPTH, WorkerPool
+    from pneu_twin.study.doe_worker_pool import WorkerPool
+    from pneu_twin.study.doe_workers import PIPELINE_DEPTH
 
     with WorkerPool(args.jobs, depth=1 if args.no_overlap else PIPELINE_DEPTH) as pool:
         if not (args.processes or args.process_per_trial):

@@ -19,7 +19,7 @@ if TYPE_CHECKING:   # annotations only: the model's import costs numba's start-u
     from ..domain import DomainLease
     from ..launcher import ModuleProcess
     from ..model.closed_loop import StepScenario
-    from .doe_workers import WorkerPool
+    from .doe_worker_pool import WorkerPool
 
 
 def trial_timeout_s(scenario: StepScenario) -> float:

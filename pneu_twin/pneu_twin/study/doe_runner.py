@@ -59,7 +59,7 @@ from .doe_trials import (IncompleteBag, Progress, TrialPlan, TrialResult, analys
 
 if TYPE_CHECKING:   # annotations only: the model's import costs numba's start-up
     from ..model.closed_loop import StepScenario
-    from .doe_workers import WorkerPool
+    from .doe_worker_pool import WorkerPool
 
 WAIT_S = 0.1   # the longest the study's thread waits before it looks at signals again [s]
 MAX_ATTEMPTS = 3
@@ -191,7 +191,7 @@ def run_trials(folder: Path, plans: Sequence[TrialPlan], scenario: StepScenario,
 
     own_pool = None
     if composed and not per_trial_process and pool is None:
-        from .doe_workers import WorkerPool
+        from .doe_worker_pool import WorkerPool
         pool = own_pool = WorkerPool(jobs)
     if per_trial_process or not composed:
         pool = None

@@ -21,7 +21,7 @@ from .doe_checks import (Confirmation, FactorialCheck, OfflineComparison, compar
 from ..model.closed_loop import StepScenario as Scenario
 from .doe_runner import run_trial, run_trials
 from .doe_trials import Progress, TrialPlan, TrialResult, unfinished
-from .doe_workers import WorkerPool
+from .doe_worker_pool import WorkerPool
 
 FACTOR_NAMES = ('P1', 'P2', 'P3', 'P4')
 

@@ -1,4 +1,4 @@
-"""The graph worker's lanes (:mod:`pneu_twin.graph_worker`): which forked graphs step
+"""The graph worker's lanes (:mod:`pneu_twin.graph_lanes`): which forked graphs step
 and which wait at their gate.  The gate rule alone, on real pipes, without ROS: a
 child is gated while ``lanes`` plants step, and gates open first come first as
 plants end.  (The worker running two lanes' graphs at once is in test_doe_workers.)
@@ -9,15 +9,15 @@ import os
 
 import pytest
 
-from pneu_twin.graph_worker import GO, _Child, _open_gates, _stepping, must_wait, parse_lanes
+from pneu_twin.graph_lanes import GO, Child, must_wait, open_gates, parse_lanes, stepping
 
 
-def _child(seq: int, gated: bool, stepped: bool = False) -> tuple[_Child, int | None]:
+def _child(seq: int, gated: bool, stepped: bool = False) -> tuple[Child, int | None]:
     """A child record; for a gated one also the read end of its gate (what it reads)."""
     if not gated:
-        return _Child(pid=0, seq=seq, status_fd=-1, go_fd=None, stepped=stepped), None
+        return Child(pid=0, seq=seq, status_fd=-1, go_fd=None, stepped=stepped), None
     read_fd, write_fd = os.pipe()
-    return _Child(pid=0, seq=seq, status_fd=-1, go_fd=write_fd), read_fd
+    return Child(pid=0, seq=seq, status_fd=-1, go_fd=write_fd), read_fd
 
 
 def _opened(read_fd: int) -> bool:
@@ -34,12 +34,12 @@ def test_gates_open_while_fewer_than_lanes_plants_step(lanes):
     ended, _ = _child(2, gated=False, stepped=True)
     gated = [_child(seq, gated=True) for seq in range(3, 7)]
     children = [running, ended, *(child for child, _ in gated)]
-    assert _stepping(children) == 1
-    _open_gates(children, lanes)
+    assert stepping(children) == 1
+    open_gates(children, lanes)
     # the first (lanes - 1) gated children in request order step now, the rest wait
     opened = [child.seq for child, _ in gated if child.go_fd is None]
     assert opened == list(range(3, 3 + lanes - 1))
-    assert _stepping(children) == lanes
+    assert stepping(children) == lanes
     for child, read_fd in gated:
         if child.go_fd is None:
             assert _opened(read_fd)
@@ -52,10 +52,10 @@ def test_an_ended_plant_frees_its_lane_for_the_next_gate():
     first, _ = _child(1, gated=False)
     second, second_gate = _child(2, gated=True)
     children = [first, second]
-    _open_gates(children, 1)
+    open_gates(children, 1)
     assert second.go_fd is not None          # one lane, one plant stepping: it waits
     first.stepped = True                     # the first plant ended (STEPPED)
-    _open_gates(children, 1)
+    open_gates(children, 1)
     assert second.go_fd is None and _opened(second_gate)
 
 
@@ -65,10 +65,10 @@ def test_a_new_request_waits_behind_a_gated_one_even_with_a_lane_free():
     ended, _ = _child(1, gated=False, stepped=True)
     waiting, gate = _child(2, gated=True)
     children = [ended, waiting]
-    assert _stepping(children) == 0
+    assert stepping(children) == 0
     assert must_wait(children, 1)            # the lane is free, but 2 came first
     assert must_wait(children, 2)
-    _open_gates(children, 1)                 # what the round ends with: 2 steps
+    open_gates(children, 1)                 # what the round ends with: 2 steps
     assert _opened(gate) and not must_wait(children, 2) and must_wait(children, 1)
 
 
@@ -81,8 +81,8 @@ def test_a_child_stopped_alone_holds_no_lane_and_never_gets_its_gate():
     stopped_gated.stopping = True
     live_gated, live_gate = _child(3, gated=True)
     children = [stopped_running, stopped_gated, live_gated]
-    assert _stepping(children) == 0
-    _open_gates(children, 1)
+    assert stepping(children) == 0
+    open_gates(children, 1)
     assert live_gated.go_fd is None and _opened(live_gate)       # the live one steps
     assert stopped_gated.go_fd is not None                      # no GO for the stopped one
     assert not must_wait(children[:2], 1)    # a stopped gated child blocks no new request
