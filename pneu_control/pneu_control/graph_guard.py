@@ -227,7 +227,16 @@ def attach_guard(node, role: str, topics: Iterable[str]) -> GraphGuard | None:
     return GraphGuard(node, role, topics) if check else None
 
 
+# rmw's placeholders for an endpoint whose node's name has not come with discovery yet
+# (a node's name comes on its own topic, after its endpoints may be known)
+UNKNOWN_NODE_NAME = '_NODE_NAME_UNKNOWN_'
+NOT_YET_NAMED = 'a node not named by discovery yet'
+
+
 def _qualified(namespace: str, name: str) -> str:
+    """``/namespace/name``, or :data:`NOT_YET_NAMED` for rmw's placeholder."""
+    if name == UNKNOWN_NODE_NAME:
+        return NOT_YET_NAMED
     return (namespace.rstrip('/') + '/' + name) if namespace else '/' + name
 
 

@@ -16,6 +16,7 @@ import pytest
 pytest.importorskip('rclpy')
 
 from pneu_control.contract import SETPOINT_TOPIC, STATE_A_TOPIC  # noqa: E402
+from pneu_control.graph_guard import NOT_YET_NAMED  # noqa: E402
 from tests.helpers.processes import Pneu  # noqa: E402
 
 pytestmark = pytest.mark.ros
@@ -92,8 +93,12 @@ def test_a_second_plant_started_by_hand_stops_both_plants():
         assert rogue.returncode == 3, rogue.stdout + rogue.stderr
         conflict = [l for l in (rogue.stdout + rogue.stderr).splitlines() if 'graph conflict' in l]
         assert conflict and f'ROS_DOMAIN_ID {os.environ["ROS_DOMAIN_ID"]}' in conflict[0]
-        # names the other node: the first graph's plant, or its controller answering it
-        assert '/plant' in conflict[0] or '/controller_' in conflict[0], conflict[0]
+        # names the other node: the first graph's plant, or its controller answering it,
+        # or says that discovery has not named it yet (its endpoint came first: seen once
+        # in a clean-clone CI run, as rmw's _NODE_NAME_UNKNOWN_ before this wording)
+        assert any(name in conflict[0] for name in ('/plant', '/controller_', NOT_YET_NAMED)), \
+            conflict[0]
+        assert '_UNKNOWN_' not in conflict[0], conflict[0]
         assert first.finish(60.0) == 1, first.output()[-3000:]
         errors = [line for line in first.lines if line.startswith('[launch] error:')]
         assert len(errors) == 1 and 'another twin graph shares ROS_DOMAIN_ID' in errors[0], \

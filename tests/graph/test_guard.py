@@ -6,8 +6,8 @@ import subprocess
 import sys
 
 from pneu_control.contract import STATE_A_TOPIC
-from pneu_control.graph_guard import (RUN_ID_PREFIX, Endpoint, RunTracker, is_run_id,
-                                      new_run_id, rival_line)
+from pneu_control.graph_guard import (NOT_YET_NAMED, RUN_ID_PREFIX, Endpoint, RunTracker,
+                                      _qualified, is_run_id, new_run_id, rival_line)
 from pneu_twin.lifeline import BrokenPipeSafe
 
 
@@ -35,6 +35,15 @@ def test_rival_line_names_domain_topic_and_nodes():
     line = rival_line(7, 'plant', STATE_A_TOPIC, [Endpoint('/plant'), Endpoint('/rogue')])
     assert 'ROS_DOMAIN_ID 7' in line and STATE_A_TOPIC in line
     assert '/plant, /rogue' in line and '\n' not in line
+
+
+def test_a_publisher_discovery_has_not_named_yet_is_said_so():
+    """rmw gives an endpoint whose node's name has not come yet as
+    _NODE_NAMESPACE_UNKNOWN_/_NODE_NAME_UNKNOWN_: a conflict line says it in words."""
+    assert _qualified('_NODE_NAMESPACE_UNKNOWN_', '_NODE_NAME_UNKNOWN_') == NOT_YET_NAMED
+    assert _qualified('/', 'plant') == '/plant'
+    assert _qualified('/rig', 'plant') == '/rig/plant'
+    assert _qualified('', 'plant') == '/plant'
 
 
 def test_output_survives_a_dead_reader():
