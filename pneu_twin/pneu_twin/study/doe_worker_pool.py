@@ -22,7 +22,6 @@ class WorkerPool:
         if depth < 1:
             raise ValueError(f'depth = {depth!r} must be >= 1')
         self.lanes = lanes
-        self.depth = depth
         self.slots = lanes * depth
         self._idle: queue.SimpleQueue[GraphWorker] = queue.SimpleQueue()   # one per free slot
         self._all: list[GraphWorker] = []
@@ -34,10 +33,7 @@ class WorkerPool:
         running, so its start-up overlaps the caller's."""
         with self._lock:
             if trials > 0 and not self._all:
-                worker = GraphWorker(self.lanes)
-                self._all.append(worker)
-                for _ in range(self.slots):
-                    self._idle.put(worker)
+                self._start(free_slots=self.slots)
 
     @contextmanager
     def worker(self) -> Iterator[GraphWorker]:
@@ -49,10 +45,7 @@ class WorkerPool:
         with self._lock:
             worker = self._take_usable(stale)
             if worker is None:     # none started yet, or the last one died or stops
-                worker = GraphWorker(self.lanes)
-                self._all.append(worker)
-                for _ in range(self.slots - 1):
-                    self._idle.put(worker)
+                worker = self._start(free_slots=self.slots - 1)   # one slot is this one
         for old in stale:
             old.stop()
         try:
@@ -66,6 +59,14 @@ class WorkerPool:
                     self._forget(worker)
             if not keep:
                 worker.stop()
+
+    def _start(self, free_slots: int) -> GraphWorker:
+        """(Under the lock.) A new worker in the pool, ``free_slots`` of its slots queued."""
+        worker = GraphWorker(self.lanes)
+        self._all.append(worker)
+        for _ in range(free_slots):
+            self._idle.put(worker)
+        return worker
 
     def _forget(self, worker: GraphWorker) -> None:
         """(Under the lock.) Drop a dead, stopping or unwanted worker from the pool; its

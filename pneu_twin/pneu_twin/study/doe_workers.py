@@ -76,7 +76,6 @@ class GraphWorker:
     """
 
     def __init__(self, lanes: int = 1) -> None:
-        self.lanes = lanes
         self._launcher = Launcher(out=None, env=worker_env(), prefix=False, stdin=True)
         self._launcher.start([ModuleProcess(WORKER_NAME, WORKER_MODULE,
                                             ('--lanes', str(lanes)))])
